@@ -1,0 +1,15 @@
+# dynamic-obstacles: MiniGrid Dynamic-Obstacles 6x6, fixed start (MiniGrid-Dynamic-Obstacles-6x6-v0,
+# 3 balls), chosen as learnable by PPO on this machine.
+domain:
+  name: dynamic-obstacles
+  options:
+    size: 6
+    random_start: false
+    remove: 1        # balls removed by the relaxation
+fuzz:
+  pairs: 500         # paper: 500 pairs for dynamic-obstacles
+  ct: 1.0            # not in π-fuzz: about one ball or wall entering or leaving the view
+  fmb: 10            # not in π-fuzz: a 6x6 room is crossed in about 8 moves
+  p_seed: 0.8
+  p_policy: 0.2
+seed: 0

@@ -1,0 +1,104 @@
+"""One config object per run, loaded from ``configs/<domain>.yaml`` and validated.
+
+Unknown keys and out-of-range values are errors that name the file and key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict, Field
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.errors import PifuzzError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class DomainConfig(_Strict):
+    name: str = Field(description="registered domain name, see `pifuzz_rllib.domains.names()`")
+    options: dict[str, Any] = Field(default_factory=dict, description="the domain's dataclass fields")
+
+    @pydantic.field_validator("name")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        if name not in domains.names():
+            raise ValueError(f"unknown domain {name!r}; known domains: {', '.join(domains.names())}")
+        return name
+
+    @pydantic.model_validator(mode="after")
+    def _options_fit(self) -> "DomainConfig":
+        cls = domains.domain_class(self.name)
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(self.options) - fields)
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown} for domain {self.name!r}; known: {sorted(fields)}")
+        pydantic.TypeAdapter(cls).validate_python(self.options)
+        return self
+
+    def build(self) -> domains.Domain:
+        return domains.get(self.name, **self.options)
+
+
+class FuzzConfig(_Strict):
+    """π-fuzz's settings (Eniser et al. 2022)."""
+
+    pairs: int = Field(gt=0, description="pool size |D|: pairs (s', s) to find")
+    ct: float = Field(ge=0, description="CT: keep a state if its obs is farther than this (L2) from every pool state")
+    fmb: int = Field(ge=2, description="FMB: a mutation takes between 1 and FMB-1 actions")
+    p_seed: float = Field(0.8, ge=0, le=1, description="probability to mutate a pool seed, not a fresh reset state")
+    p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
+    max_iterations_per_pair: int = Field(
+        500, gt=0, description="give up after pairs * this many iterations (CT too high for the domain)"
+    )
+
+
+class RunConfig(_Strict):
+    domain: DomainConfig
+    fuzz: FuzzConfig
+    seed: int = Field(0, ge=0, description="seeds everything in the run")
+
+
+def _where(loc: tuple) -> str:
+    return ".".join(str(p) for p in loc) or "(top level)"
+
+
+def load_config(path: str | Path, **overrides: Any) -> RunConfig:
+    """Read and validate a run config; ``overrides`` are dotted keys, e.g. ``{"fuzz.pairs": 10}``."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise PifuzzError(f"{path}: config file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise PifuzzError(f"{path}: cannot read config: {e}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark else ""
+        raise PifuzzError(f"{path}: not valid YAML{at}") from None
+    if not isinstance(raw, dict):
+        raise PifuzzError(f"{path}: a config must be a YAML mapping")
+    for dotted, value in overrides.items():
+        node = raw
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    try:
+        return RunConfig.model_validate(raw)
+    except pydantic.ValidationError as e:
+        err = e.errors()[0]
+        got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
+        msg = err["msg"].removeprefix("Value error, ")
+        raise PifuzzError(f"{path}: {_where(err['loc'])}: {msg}{got}") from None
+
+
+def to_yaml(config: RunConfig) -> str:
+    """The fully resolved config, as written next to a run's outputs."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,166 @@
+"""The Domain protocol: make an env, snapshot its state, restore it, relax it.
+
+A *state record* is a ``dict`` of plain typed values only: numbers, strings,
+booleans, 1-D arrays (or lists) of numbers, and lists or dicts of these. Each
+domain declares the Arrow type of its records (``Domain.state_type``), so a
+record round-trips through Parquet unchanged and loading one never runs code.
+A record holds everything needed to continue the episode exactly, including
+RNG states and step counters.
+
+``restore`` accepts a record either as produced by ``snapshot`` (numpy arrays)
+or as read back from Arrow (Python lists).
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import pyarrow as pa
+
+StateRecord = dict[str, Any]
+
+# numpy Generator state; the 128-bit PCG64 words are kept as decimal strings.
+RNG_TYPE = pa.struct(
+    [
+        ("bit_generator", pa.string()),
+        ("state", pa.string()),
+        ("inc", pa.string()),
+        ("has_uint32", pa.int64()),
+        ("uinteger", pa.int64()),
+    ]
+)
+
+
+def rng_record(rng: np.random.Generator) -> StateRecord:
+    """The state of a PCG64 ``Generator`` as a plain record (see ``RNG_TYPE``)."""
+    st = rng.bit_generator.state
+    if st["bit_generator"] != "PCG64":
+        raise TypeError(f"only PCG64 generators can be recorded, got {st['bit_generator']}")
+    return {
+        "bit_generator": st["bit_generator"],
+        "state": str(st["state"]["state"]),
+        "inc": str(st["state"]["inc"]),
+        "has_uint32": int(st["has_uint32"]),
+        "uinteger": int(st["uinteger"]),
+    }
+
+
+def rng_from_record(rec: StateRecord) -> np.random.Generator:
+    """A fresh ``Generator`` in the state recorded by ``rng_record``."""
+    bg = np.random.PCG64()
+    bg.state = {
+        "bit_generator": rec["bit_generator"],
+        "state": {"state": int(rec["state"]), "inc": int(rec["inc"])},
+        "has_uint32": int(rec["has_uint32"]),
+        "uinteger": int(rec["uinteger"]),
+    }
+    return np.random.Generator(bg)
+
+
+def _time_limit(env: gym.Env) -> gym.wrappers.TimeLimit | None:
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, gym.wrappers.TimeLimit):
+            return env
+        env = env.env
+    return None
+
+
+def elapsed_steps(env: gym.Env) -> int:
+    """The ``TimeLimit`` wrapper's step counter, or -1 if there is none."""
+    tl = _time_limit(env)
+    return -1 if tl is None else int(tl._elapsed_steps or 0)
+
+
+def set_elapsed_steps(env: gym.Env, steps: int) -> None:
+    """Set the ``TimeLimit`` step counter recorded by ``elapsed_steps``."""
+    tl = _time_limit(env)
+    if tl is not None and steps >= 0:
+        tl._elapsed_steps = int(steps)
+
+
+def was_reset(env: gym.Env) -> bool:
+    """Whether ``env`` has been reset (by its ``OrderEnforcing`` wrapper, if any)."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, gym.wrappers.OrderEnforcing):
+            return env.has_reset
+        env = env.env
+    return True
+
+
+def wrapped_observation(env: gym.Env, raw_obs: Any) -> Any:
+    """Pass an unwrapped observation through ``env``'s observation wrappers.
+
+    After a restore the base env's observation has to be seen as the policy
+    sees it; this applies every ``ObservationWrapper`` from the inside out.
+    """
+    chain = []
+    while isinstance(env, gym.Wrapper):
+        chain.append(env)
+        env = env.env
+    obs = raw_obs
+    for w in reversed(chain):
+        if isinstance(w, gym.ObservationWrapper):
+            obs = w.observation(obs)
+    return obs
+
+
+@dataclasses.dataclass(frozen=True)
+class Domain(abc.ABC):
+    """One RL task of the paper, with exact state snapshot/restore and a relaxation.
+
+    Subclasses are frozen dataclasses whose fields are the domain's options
+    (grid size, variant, relaxation strength). ``options()`` returns them;
+    pools record them so a pool is never used with a differently built env.
+    """
+
+    name: ClassVar[str]
+    #: Arrow type of a state record of this domain.
+    state_type: ClassVar[pa.StructType]
+
+    def options(self) -> dict[str, Any]:
+        """The domain's options, as plain values."""
+        return dataclasses.asdict(self)
+
+    @abc.abstractmethod
+    def make_env(self) -> gym.Env:
+        """A new ``gymnasium.Env`` with this domain's full wrapper stack.
+
+        Its observation space is a flat ``Box``; the fuzzer, the oracle and
+        training all use this same env.
+        """
+
+    @abc.abstractmethod
+    def snapshot(self, env: gym.Env) -> StateRecord:
+        """The state of ``env`` (made by ``make_env`` and reset) as a record."""
+
+    @abc.abstractmethod
+    def _restore(self, env: gym.Env, state: StateRecord) -> Any:
+        """Put ``env`` into ``state``; return the observation there."""
+
+    def reseed(self, env: gym.Env, seed: int) -> None:
+        """Reseed the randomness of ``env``'s dynamics (not its current state)."""
+        env.unwrapped._np_random = np.random.default_rng(seed)
+
+    def restore(self, env: gym.Env, state: StateRecord, seed: int | None = None) -> Any:
+        """Put ``env`` (made by ``make_env``) into ``state``; return the observation.
+
+        With ``seed=None`` the env then continues exactly as the env that was
+        snapshot would have. With a seed, the dynamics' RNG is reseeded after
+        the restore, so runs from one state can differ but are reproducible;
+        the oracle uses the same seed for the i-th run from s and from s'.
+        """
+        obs = self._restore(env, state)
+        if seed is not None:
+            self.reseed(env, seed)
+        return obs
+
+    @abc.abstractmethod
+    def relax(self, state: StateRecord, rng: np.random.Generator) -> StateRecord:
+        """An easier variant s' of ``state`` s (pure: ``state`` is not changed).
+
+        Raises ``NotRelaxable`` when ``state`` has nothing to relax.
+        """

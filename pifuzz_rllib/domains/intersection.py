@@ -1,0 +1,61 @@
+"""``intersection``: highway-env's intersection-v0, flattened Kinematics observation.
+
+Variant: intersection-v0's default config (15 observed vehicles x 7 features,
+absolute coordinates; 3 discrete longitudinal actions SLOWER/IDLE/FASTER over
+target speeds 0/4.5/9 m/s; 13 s episodes; destination ``o1``; spawn
+probability 0.6), except ``other_vehicles_type``, which is
+``IntersectionIDMVehicle`` below. intersection-v0's ``_make_vehicles`` sets
+``DISTANCE_WANTED = 7``, ``COMFORT_ACC_MAX = 6`` and ``COMFORT_ACC_MIN = -3``
+on the *class* of the other vehicles; with the stock ``IDMVehicle`` that
+would leak into every highway env of the process. On this subclass the
+constants stay local (it defines them with the same values up front, so the
+first env behaves as every later one). The observation is the (15, 7) matrix
+flattened to 105 float32s. State records: see ``traffic``.
+
+Relaxation (π-fuzz): ``remove`` (default 2) vehicles other than the ego are
+removed, drawn at random among the others the ego observes (its nearest 14
+within the observation's perception distance; among all others if it observes
+none). Nothing else changes: the remaining vehicles, the ego, the counters and
+the RNG are kept as they were.
+
+Why easier: fewer vehicles to collide with or to yield to at the crossing.
+
+Not a strict superset of solutions: intersection-v0 spawns a vehicle after
+every step from the RNG and drops the spawn if it lands within 15 m of an
+existing vehicle, so a removed car changes which later cars appear (and, as
+the RNG is shared, the draws behind them). IDM followers react to a removed
+leader and may accelerate into the ego's path, and ``RegulatedRoad``'s
+yielding is decided pairwise, so a car that used to yield to a removed one
+may now cross.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import MDPVehicle
+
+from pifuzz_rllib.domains.traffic import TrafficDomain, class_path
+
+
+class IntersectionIDMVehicle(IDMVehicle):
+    """The intersection's traffic: IDM with intersection-v0's class constants, kept off IDMVehicle."""
+
+    DISTANCE_WANTED = 7
+    COMFORT_ACC_MAX = 6
+    COMFORT_ACC_MIN = -3
+
+
+@dataclasses.dataclass(frozen=True)
+class Intersection(TrafficDomain):
+    name: ClassVar[str] = "intersection"
+    env_id: ClassVar[str] = "intersection-v0"
+    vehicle_classes: ClassVar[tuple[type, ...]] = (IntersectionIDMVehicle, MDPVehicle)
+
+    def _config(self) -> dict:
+        return {"other_vehicles_type": class_path(IntersectionIDMVehicle)}
+
+
+DOMAIN = Intersection

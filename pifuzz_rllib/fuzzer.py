@@ -1,0 +1,133 @@
+"""π-fuzz's fuzzer (Eniser et al. 2022): builds the pair pool D.
+
+The seed pool starts from one reset state. Each iteration:
+
+1. pick a pool seed (probability ``p_seed``) or a fresh reset state;
+2. mutate it by 1..FMB-1 actions, each the policy's with probability
+   ``p_policy`` when a policy is given, a random action otherwise;
+3. drop the candidate if its episode ended during the walk;
+4. keep it if the L2 distance from its observation to the nearest pool
+   state's observation exceeds CT.
+
+A kept state s joins the seed pool and becomes the pair (relax(s), s).
+Everything draws from one generator seeded by ``seed``, so the same seed
+gives the same pool.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from pifuzz_rllib.config import FuzzConfig
+from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.errors import NotRelaxable, PifuzzError
+from pifuzz_rllib.policies import Policy
+from pifuzz_rllib.pool import Pool
+
+SEED_BOUND = 2**31 - 1
+
+
+def novelty(obs: np.ndarray, pool_obs: np.ndarray) -> float:
+    """L2 distance from ``obs`` to the nearest row of ``pool_obs``."""
+    return float(np.sqrt(((pool_obs - obs) ** 2).sum(axis=1).min()))
+
+
+@dataclasses.dataclass
+class FuzzCounters:
+    """What the fuzzer did; stored with the pool."""
+
+    iterations: int = 0
+    ended: int = 0  # dropped: the episode ended during the mutation
+    not_novel: int = 0  # dropped: within CT of a pool state
+    not_relaxable: int = 0  # dropped: relax() had nothing to relax
+    env_steps: int = 0
+
+
+class _SeedPool:
+    """The fuzzer's seed states with their observations, for nearest-distance lookups."""
+
+    def __init__(self, state: dict, obs: np.ndarray):
+        self.states = [state]
+        self._obs = np.zeros((64, obs.size), dtype=np.float64)
+        self._obs[0] = obs.ravel()
+        self.size = 1
+
+    @property
+    def obs(self) -> np.ndarray:
+        return self._obs[: self.size]
+
+    def add(self, state: dict, obs: np.ndarray) -> None:
+        if self.size == len(self._obs):
+            self._obs = np.concatenate([self._obs, np.zeros_like(self._obs)])
+        self._obs[self.size] = obs.ravel()
+        self.states.append(state)
+        self.size += 1
+
+
+def fuzz(
+    domain: Domain,
+    settings: FuzzConfig,
+    seed: int,
+    policy: Policy | None = None,
+    progress: Callable[[int], Any] | None = None,
+) -> Pool:
+    """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair."""
+    rng = np.random.default_rng(seed)
+    env = domain.make_env()
+    env.action_space.seed(int(rng.integers(SEED_BOUND)))
+    obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
+    seeds = _SeedPool(domain.snapshot(env), np.asarray(obs, dtype=np.float64))
+    s, s_relaxed, found_obs = [], [], []
+    n = FuzzCounters()
+    budget = settings.pairs * settings.max_iterations_per_pair
+    while len(s) < settings.pairs:
+        if n.iterations >= budget:
+            raise PifuzzError(
+                f"fuzzer found {len(s)} of {settings.pairs} pairs in {n.iterations} iterations "
+                f"(CT={settings.ct} may be too high for {domain.name!r}; lower fuzz.ct)"
+            )
+        n.iterations += 1
+        if rng.random() < settings.p_seed:
+            obs = domain.restore(env, seeds.states[int(rng.integers(seeds.size))])
+        else:
+            obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
+        ended = False
+        for _ in range(int(rng.integers(1, settings.fmb))):
+            use_policy = policy is not None and rng.random() < settings.p_policy
+            action = policy(obs) if use_policy else env.action_space.sample()
+            obs, _, term, trunc, _ = env.step(action)
+            n.env_steps += 1
+            if term or trunc:
+                ended = True
+                break
+        if ended:
+            n.ended += 1
+            continue
+        obs = np.asarray(obs, dtype=np.float64)
+        if novelty(obs, seeds.obs) <= settings.ct:
+            n.not_novel += 1
+            continue
+        state = domain.snapshot(env)
+        try:
+            relaxed = domain.relax(state, rng)
+        except NotRelaxable:
+            n.not_relaxable += 1
+            continue
+        seeds.add(state, obs)
+        s.append(state)
+        s_relaxed.append(relaxed)
+        found_obs.append(obs)
+        if progress is not None:
+            progress(len(s))
+    return Pool(
+        domain=domain,
+        s_relaxed=s_relaxed,
+        s=s,
+        obs=np.array(found_obs, dtype=np.float32),
+        fuzz={"settings": settings.model_dump(), "seed": seed, "policy": policy is not None,
+              "counters": dataclasses.asdict(n)},
+    )

@@ -1,0 +1,166 @@
+"""Every domain: exact snapshot/restore, Parquet round trip, flat observations."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from pifuzz_rllib import domains
+
+NAMES = ["goto-object", "dynamic-obstacles", "lunar-lander", "bipedal", "intersection", "highway"]
+REPLAY = 50
+
+
+def walk(d, env, depth: int, rng: np.random.Generator, seed: int):
+    """Reset, then take ``depth`` random actions, resetting if an episode ends."""
+    obs, _ = env.reset(seed=seed)
+    for _ in range(depth):
+        obs, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            obs, _ = env.reset(seed=int(rng.integers(2**31)))
+    return obs
+
+
+def play(env, actions) -> list[tuple]:
+    """Apply ``actions`` until the episode ends; every step's full outcome."""
+    out = []
+    for a in actions:
+        obs, r, term, trunc, _ = env.step(a)
+        out.append((np.asarray(obs).tobytes(), float(r), bool(term), bool(trunc)))
+        if term or trunc:
+            break
+    return out
+
+
+def via_parquet(d, state, tmp_path) -> dict:
+    path = tmp_path / "states.parquet"
+    pq.write_table(pa.table({"s": pa.array([state], type=d.state_type)}), path)
+    return pq.read_table(path).column("s").to_pylist()[0]
+
+
+def test_the_six_domains_are_registered():
+    assert domains.names() == NAMES
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_observation_is_a_flat_box(name):
+    d = domains.get(name)
+    env = d.make_env()
+    obs, _ = env.reset(seed=0)
+    assert isinstance(env.observation_space, gym.spaces.Box)
+    assert len(env.observation_space.shape) == 1
+    assert env.observation_space.contains(np.asarray(obs, dtype=env.observation_space.dtype))
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("depth", [0, 7, 30])
+def test_restore_replays_identically(name, depth):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(depth)
+    obs = walk(d, env, depth, np.random.default_rng(depth), seed=depth)
+    state = d.snapshot(env)
+    fresh = d.make_env()
+    assert np.array_equal(d.restore(fresh, state), obs)
+    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    original = play(env, actions)
+    assert play(fresh, actions) == original
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_snapshot_after_restore_is_the_same_state(name):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(1)
+    walk(d, env, 5, np.random.default_rng(1), seed=1)
+    state = d.snapshot(env)
+    fresh = d.make_env()
+    d.restore(fresh, state)
+    actions = [env.action_space.sample() for _ in range(5)]
+    play(env, actions)
+    play(fresh, actions)
+    again, other = d.make_env(), d.make_env()
+    d.restore(again, d.snapshot(env))
+    d.restore(other, d.snapshot(fresh))
+    more = [env.action_space.sample() for _ in range(REPLAY)]
+    assert play(again, more) == play(other, more)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_parquet_round_trip_gives_the_same_episode(name, tmp_path):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(2)
+    walk(d, env, 12, np.random.default_rng(2), seed=2)
+    state = d.snapshot(env)
+    loaded = via_parquet(d, state, tmp_path)
+    a, b = d.make_env(), d.make_env()
+    assert np.array_equal(d.restore(a, state), d.restore(b, loaded))
+    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    assert play(a, actions) == play(b, actions) == play(env, actions)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_relaxed_state_restores_exactly_and_round_trips(name, tmp_path):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(3)
+    walk(d, env, 4, np.random.default_rng(3), seed=3)
+    relaxed = d.relax(d.snapshot(env), np.random.default_rng(0))
+    loaded = via_parquet(d, relaxed, tmp_path)
+    a, b = d.make_env(), d.make_env()
+    assert np.array_equal(d.restore(a, relaxed), d.restore(b, loaded))
+    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    assert play(a, actions) == play(b, actions)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_relax_is_pure_and_seeded(name):
+    d = domains.get(name)
+    env = d.make_env()
+    walk(d, env, 3, np.random.default_rng(4), seed=4)
+    state = d.snapshot(env)
+    before = pa.array([state], type=d.state_type)
+    r1 = d.relax(state, np.random.default_rng(7))
+    r2 = d.relax(state, np.random.default_rng(7))
+    assert pa.array([state], type=d.state_type).equals(before)
+    assert pa.array([r1], type=d.state_type).equals(pa.array([r2], type=d.state_type))
+    assert not pa.array([r1], type=d.state_type).equals(before)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_restore_with_a_seed_is_reproducible(name):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(5)
+    walk(d, env, 6, np.random.default_rng(5), seed=5)
+    state = d.snapshot(env)
+    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    a, b = d.make_env(), d.make_env()
+    assert np.array_equal(d.restore(a, state, seed=11), d.restore(b, state, seed=11))
+    assert play(a, actions) == play(b, actions)
+
+
+def test_unknown_domain_names_the_known_ones():
+    with pytest.raises(domains.PifuzzError, match="unknown domain 'pong'.*lunar-lander"):
+        domains.get("pong")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_restore_into_a_used_env_equals_restore_into_a_fresh_one(name):
+    d = domains.get(name)
+    env = d.make_env()
+    env.action_space.seed(6)
+    walk(d, env, 9, np.random.default_rng(6), seed=6)
+    first = d.snapshot(env)
+    walk(d, env, 20, np.random.default_rng(7), seed=7)
+    second = d.snapshot(env)
+    used, fresh = d.make_env(), d.make_env()
+    d.restore(used, first)
+    play(used, [env.action_space.sample() for _ in range(15)])
+    assert np.array_equal(d.restore(used, second), d.restore(fresh, second))
+    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    assert play(used, actions) == play(fresh, actions)

@@ -1,0 +1,91 @@
+"""π-fuzz's fuzzer: novelty threshold, dropped candidates, determinism, policy mutations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.config import FuzzConfig
+from pifuzz_rllib.fuzzer import fuzz, novelty
+from pifuzz_rllib.pool import to_table
+
+SMALL = FuzzConfig(pairs=40, ct=1.0, fmb=10)
+
+
+@pytest.fixture(scope="module")
+def goto():
+    return domains.get("goto-object")
+
+
+def test_novelty_is_the_distance_to_the_nearest_pool_observation():
+    pool = np.array([[0.0, 0.0], [3.0, 4.0], [1.0, 1.0]])
+    assert novelty(np.array([3.0, 0.0]), pool) == pytest.approx(np.sqrt(5.0))
+    assert novelty(np.array([3.0, 4.0]), pool) == 0.0
+
+
+def test_the_same_seed_gives_an_identical_pool(goto):
+    a, b = to_table(fuzz(goto, SMALL, seed=3)), to_table(fuzz(goto, SMALL, seed=3))
+    assert a.equals(b) and a.schema.metadata == b.schema.metadata
+
+
+def test_another_seed_gives_another_pool(goto):
+    assert not to_table(fuzz(goto, SMALL, seed=3)).equals(to_table(fuzz(goto, SMALL, seed=4)))
+
+
+def test_every_kept_state_is_farther_than_ct_from_all_earlier_ones(goto):
+    pool = fuzz(goto, SMALL, seed=5)
+    assert len(pool) == SMALL.pairs
+    for i in range(1, len(pool)):
+        assert novelty(pool.obs[i].astype(np.float64), pool.obs[:i].astype(np.float64)) > SMALL.ct
+
+
+def test_pairs_are_relaxations_of_the_kept_states(goto):
+    pool = fuzz(goto, SMALL, seed=6)
+    rng_free = [{k: v for k, v in s.items() if k != "grid"} for s in pool.s]
+    assert rng_free == [{k: v for k, v in s.items() if k != "grid"} for s in pool.s_relaxed]
+    assert all(not np.array_equal(a["grid"], b["grid"]) for a, b in zip(pool.s, pool.s_relaxed))
+
+
+def test_the_observation_stored_is_the_one_at_the_kept_state(goto):
+    pool = fuzz(goto, SMALL, seed=7)
+    env = goto.make_env()
+    for obs, s in zip(pool.obs, pool.s):
+        assert np.array_equal(goto.restore(env, s), obs)
+
+
+def test_candidates_whose_episode_ended_are_dropped_and_counted(goto):
+    pool = fuzz(goto, SMALL, seed=8)
+    c = pool.fuzz["counters"]
+    assert c["ended"] > 0
+    assert c["iterations"] == SMALL.pairs + c["ended"] + c["not_novel"] + c["not_relaxable"]
+
+
+def test_policy_actions_are_used_with_probability_p_policy(goto):
+    calls = []
+
+    def policy(obs):
+        calls.append(obs)
+        return 2  # forward
+
+    always = FuzzConfig(pairs=10, ct=1.0, fmb=10, p_policy=1.0)
+    pool = fuzz(goto, always, seed=9, policy=policy)
+    assert len(calls) == pool.fuzz["counters"]["env_steps"]
+    never = FuzzConfig(pairs=10, ct=1.0, fmb=10, p_policy=0.0)
+    calls.clear()
+    fuzz(goto, never, seed=9, policy=policy)
+    assert calls == []
+
+
+def test_an_unreachable_ct_stops_with_a_clear_error(goto):
+    with pytest.raises(domains.PifuzzError, match="found 0 of 5 pairs.*lower fuzz.ct"):
+        fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=10, max_iterations_per_pair=20), seed=0)
+
+
+def test_pool_table_has_one_row_per_pair(goto):
+    table = to_table(fuzz(goto, SMALL, seed=10))
+    assert table.num_rows == SMALL.pairs
+    assert table.column("pair_id").to_pylist() == list(range(SMALL.pairs))
+    assert table.schema.field("s").type == goto.state_type == table.schema.field("s_relaxed").type
+    assert table.schema.field("obs").type == pa.list_(pa.float32())

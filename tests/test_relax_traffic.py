@@ -1,0 +1,128 @@
+"""intersection and highway: relaxation removes ``remove`` observed non-ego vehicles, nothing else."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.domains.traffic import VEHICLE_TYPE
+from pifuzz_rllib.errors import NotRelaxable
+
+NAMES = ["intersection", "highway"]
+
+
+@functools.lru_cache(maxsize=None)
+def _state(name: str, remove: int = 2):
+    d = domains.get(name, remove=remove)
+    env = d.make_env()
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(1)  # IDLE: the ego keeps going, the scene stays populated
+    return d, d.snapshot(env)
+
+
+def plain(vehicle: dict) -> dict:
+    """A vehicle record as plain Python values, comparable with ``==``."""
+    return pa.array([vehicle], type=VEHICLE_TYPE).to_pylist()[0]
+
+
+def vehicles(s) -> list[dict]:
+    return [plain(v) for v in s["vehicles"]]
+
+
+def egos(s) -> list[dict]:
+    return [plain(s["vehicles"][i]) for i in s["controlled"]]
+
+
+def others(s) -> list[dict]:
+    return [plain(v) for i, v in enumerate(s["vehicles"]) if i not in set(s["controlled"])]
+
+
+def relaxed(name: str, seed: int = 0, remove: int = 2):
+    d, s = _state(name, remove)
+    return d, s, d.relax(s, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("remove", [1, 2, 3])
+def test_exactly_remove_other_vehicles_vanish(name, remove):
+    _, s, r = relaxed(name, remove=remove)
+    assert len(others(s)) > remove
+    assert len(others(r)) == len(others(s)) - remove
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("seed", range(3))
+def test_remaining_vehicles_are_unchanged_and_in_order(name, seed):
+    _, s, r = relaxed(name, seed)
+    original, kept = vehicles(s), vehicles(r)
+    it = iter(original)
+    assert all(any(v == w for w in it) for v in kept)  # kept is a subsequence of original
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_ego_is_unchanged(name):
+    _, s, r = relaxed(name)
+    assert egos(r) == egos(s)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_counters_and_rng_are_unchanged(name):
+    d, s, r = relaxed(name)
+    rest = [k for k in d.state_type.names if k not in ("vehicles", "controlled")]
+    assert {k: r[k] for k in rest} == {k: s[k] for k in rest}
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("seed", range(3))
+def test_removed_vehicles_are_ones_the_ego_observes(name, seed):
+    d, s, r = relaxed(name, seed)
+    observed = [plain(s["vehicles"][i]) for i in d.observed_others(s)]
+    removed = [v for v in others(s) if v not in others(r)]
+    assert removed and all(v in observed for v in removed)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_relaxation_changes_what_the_ego_sees(name):
+    d, s, r = relaxed(name)
+    env = d.make_env()
+    before = np.asarray(d.restore(env, s)).copy()
+    after = np.asarray(d.restore(env, r))
+    assert not np.array_equal(before, after)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_only_the_ego_left_is_not_relaxable(name):
+    d, s = _state(name)
+    ego_only = {**s, "vehicles": [s["vehicles"][i] for i in s["controlled"]],
+                "controlled": list(range(len(s["controlled"])))}
+    with pytest.raises(NotRelaxable):
+        d.relax(ego_only, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_relaxing_down_to_the_ego_then_raises(name):
+    d, s = _state(name)
+    rng = np.random.default_rng(0)
+    for _ in range(len(s["vehicles"])):
+        try:
+            s = d.relax(s, rng)
+        except NotRelaxable:
+            break
+    else:
+        pytest.fail("relax never raised NotRelaxable")
+    assert others(s) == []
+
+
+def test_intersection_constants_do_not_leak_into_idm_vehicle():
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    from pifuzz_rllib.domains.intersection import IntersectionIDMVehicle
+
+    _state("intersection")
+    assert (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN) == (10.0, 3.0, -5.0)
+    assert (IntersectionIDMVehicle.DISTANCE_WANTED, IntersectionIDMVehicle.COMFORT_ACC_MAX) == (7, 6)
