@@ -84,7 +84,10 @@ def test_bipedal_replay_is_exact_in_a_later_episode_of_a_reused_env():
     env = d.make_env()
     env.reset(seed=0)
     env.action_space.seed(0)
-    gentle = lambda: 0.3 * env.action_space.sample()  # noqa: E731 - walks for a while before falling
+
+    def gentle():  # small torques: the walker stays up for a while
+        return 0.3 * env.action_space.sample()
+
     for _ in range(2):  # several episodes on one env, as env runners do
         done = False
         while not done:

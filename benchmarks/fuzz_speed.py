@@ -1,0 +1,78 @@
+"""Fuzzer speed per domain: pairs per second, and the time a full pool takes here.
+
+    python benchmarks/fuzz_speed.py [--seconds 120] [--domains lunar-lander highway ...]
+
+Each domain's fuzzer runs from its config (``configs/<domain>.yaml``, seed 0)
+until its full pool is found or ``--seconds`` pass. A pool found in the budget
+is timed as is. Otherwise the full time is projected: keeping a state gets
+harder as the pool fills, so the time to the n-th pair is fitted as a power
+law t = a n^b over the second half of the run and extrapolated to the pool
+size; a straight-line projection from the mean rate, which can only be lower,
+is printed beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.config import load_config
+from pifuzz_rllib.fuzzer import fuzz
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+class _Budget(Exception):
+    """Raised from the progress callback when the time budget is spent."""
+
+
+def measure(name: str, seconds: float) -> dict:
+    config = load_config(CONFIGS / f"{name}.yaml")
+    domain, target = config.domain.build(), config.fuzz.pairs
+    start = time.perf_counter()
+    stamps: list[float] = []
+
+    def progress(n: int) -> None:
+        stamps.append(time.perf_counter() - start)
+        if stamps[-1] > seconds and n < target:
+            raise _Budget
+
+    try:
+        fuzz(domain, config.fuzz, config.seed, progress=progress)
+    except _Budget:
+        pass
+    found, elapsed = len(stamps), stamps[-1]
+    row = {"domain": name, "target": target, "found": found, "seconds": elapsed, "rate": found / elapsed}
+    if found == target:
+        row["full"] = row["linear"] = elapsed
+    else:
+        n = np.arange(1, found + 1)[found // 2 :]
+        b, log_a = np.polyfit(np.log(n), np.log(np.asarray(stamps[found // 2 :])), 1)
+        row["full"] = float(np.exp(log_a) * target**b)
+        row["linear"] = target / row["rate"]
+    return row
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seconds", type=float, default=120.0, help="time budget per domain")
+    p.add_argument("--domains", nargs="+", default=domains.names(), choices=domains.names())
+    args = p.parse_args()
+    print(f"| domain | pool size | pairs found | in (s) | pairs/s | full pool (s) | straight-line (s) |")
+    print(f"|---|---|---|---|---|---|---|")
+    for name in args.domains:
+        r = measure(name, args.seconds)
+        measured = "measured" if r["found"] == r["target"] else "projected"
+        print(
+            f"| {r['domain']} | {r['target']} | {r['found']} | {r['seconds']:.0f} | {r['rate']:.2f} "
+            f"| {r['full']:.0f} ({measured}) | {r['linear']:.0f} |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,15 @@
+# highway: highway-env highway with highway-fast-v0's settings (3 lanes, 20 vehicles,
+# 5 Hz simulation): highway-v0 costs ~190 ms a step here, the fast variant ~20 ms.
+domain:
+  name: highway
+  options:
+    remove: 2        # π-fuzz: remove 2 other cars
+fuzz:
+  pairs: 1000        # paper: 1000 pairs for highway
+  ct: 0.25           # π-fuzz's 3.6 is for its own grid model; our Kinematics observation is
+                     # normalised to [-1, 1] and nearest states are ~0.2 apart (median), so 3.6
+                     # would keep nothing. 0.25 keeps about the more distinct half.
+  fmb: 3             # π-fuzz's highway setting
+  p_seed: 0.8
+  p_policy: 0.2
+seed: 0

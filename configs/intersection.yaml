@@ -1,0 +1,14 @@
+# intersection: highway-env intersection-v0 (default config: 15 observed vehicles x 7 features,
+# 3 target speeds, 13 s episodes at 1 Hz).
+domain:
+  name: intersection
+  options:
+    remove: 2        # π-fuzz: remove 2 other cars
+fuzz:
+  pairs: 500         # paper: 500 pairs for intersection
+  ct: 1.0            # not in π-fuzz: nearest states are ~0.6 apart (median) in the flattened
+                     # 105-D observation; 1.0 keeps the more distinct third
+  fmb: 4             # not in π-fuzz: episodes last 13 steps, so short walks
+  p_seed: 0.8
+  p_policy: 0.2
+seed: 0
