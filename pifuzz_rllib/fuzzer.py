@@ -16,6 +16,7 @@ gives the same pool.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Callable
 from typing import Any
@@ -78,8 +79,10 @@ def fuzz(
     """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair."""
     rng = np.random.default_rng(seed)
     env = domain.make_env()
-    env.action_space.seed(int(rng.integers(SEED_BOUND)))
     obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
+    # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
+    actions = copy.deepcopy(env.action_space)
+    actions.seed(int(rng.integers(SEED_BOUND)))
     seeds = _SeedPool(domain.snapshot(env), np.asarray(obs, dtype=np.float64))
     s, s_relaxed, found_obs = [], [], []
     n = FuzzCounters()
@@ -98,7 +101,7 @@ def fuzz(
         ended = False
         for _ in range(int(rng.integers(1, settings.fmb))):
             use_policy = policy is not None and rng.random() < settings.p_policy
-            action = policy(obs) if use_policy else env.action_space.sample()
+            action = policy(obs) if use_policy else actions.sample()
             obs, _, term, trunc, _ = env.step(action)
             n.env_steps += 1
             if term or trunc:

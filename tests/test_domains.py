@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pyarrow as pa
@@ -14,11 +16,19 @@ NAMES = ["goto-object", "dynamic-obstacles", "lunar-lander", "bipedal", "interse
 REPLAY = 50
 
 
+def seeded_actions(env, seed: int) -> gym.Space:
+    """A private, seeded copy of the action space (highway-env rebuilds its own at each reset)."""
+    space = copy.deepcopy(env.action_space)
+    space.seed(seed)
+    return space
+
+
 def walk(d, env, depth: int, rng: np.random.Generator, seed: int):
     """Reset, then take ``depth`` random actions, resetting if an episode ends."""
     obs, _ = env.reset(seed=seed)
+    space = seeded_actions(env, seed)
     for _ in range(depth):
-        obs, _, term, trunc, _ = env.step(env.action_space.sample())
+        obs, _, term, trunc, _ = env.step(space.sample())
         if term or trunc:
             obs, _ = env.reset(seed=int(rng.integers(2**31)))
     return obs
@@ -60,12 +70,12 @@ def test_observation_is_a_flat_box(name):
 def test_restore_replays_identically(name, depth):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(depth)
+    space = seeded_actions(env, 100 + depth)
     obs = walk(d, env, depth, np.random.default_rng(depth), seed=depth)
     state = d.snapshot(env)
     fresh = d.make_env()
     assert np.array_equal(d.restore(fresh, state), obs)
-    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    actions = [space.sample() for _ in range(REPLAY)]
     original = play(env, actions)
     assert play(fresh, actions) == original
 
@@ -74,18 +84,18 @@ def test_restore_replays_identically(name, depth):
 def test_snapshot_after_restore_is_the_same_state(name):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(1)
+    space = seeded_actions(env, 101)
     walk(d, env, 5, np.random.default_rng(1), seed=1)
     state = d.snapshot(env)
     fresh = d.make_env()
     d.restore(fresh, state)
-    actions = [env.action_space.sample() for _ in range(5)]
+    actions = [space.sample() for _ in range(5)]
     play(env, actions)
     play(fresh, actions)
     again, other = d.make_env(), d.make_env()
     d.restore(again, d.snapshot(env))
     d.restore(other, d.snapshot(fresh))
-    more = [env.action_space.sample() for _ in range(REPLAY)]
+    more = [space.sample() for _ in range(REPLAY)]
     assert play(again, more) == play(other, more)
 
 
@@ -93,13 +103,13 @@ def test_snapshot_after_restore_is_the_same_state(name):
 def test_parquet_round_trip_gives_the_same_episode(name, tmp_path):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(2)
+    space = seeded_actions(env, 102)
     walk(d, env, 12, np.random.default_rng(2), seed=2)
     state = d.snapshot(env)
     loaded = via_parquet(d, state, tmp_path)
     a, b = d.make_env(), d.make_env()
     assert np.array_equal(d.restore(a, state), d.restore(b, loaded))
-    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    actions = [space.sample() for _ in range(REPLAY)]
     assert play(a, actions) == play(b, actions) == play(env, actions)
 
 
@@ -107,13 +117,13 @@ def test_parquet_round_trip_gives_the_same_episode(name, tmp_path):
 def test_relaxed_state_restores_exactly_and_round_trips(name, tmp_path):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(3)
+    space = seeded_actions(env, 103)
     walk(d, env, 4, np.random.default_rng(3), seed=3)
     relaxed = d.relax(d.snapshot(env), np.random.default_rng(0))
     loaded = via_parquet(d, relaxed, tmp_path)
     a, b = d.make_env(), d.make_env()
     assert np.array_equal(d.restore(a, relaxed), d.restore(b, loaded))
-    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    actions = [space.sample() for _ in range(REPLAY)]
     assert play(a, actions) == play(b, actions)
 
 
@@ -135,10 +145,10 @@ def test_relax_is_pure_and_seeded(name):
 def test_restore_with_a_seed_is_reproducible(name):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(5)
+    space = seeded_actions(env, 105)
     walk(d, env, 6, np.random.default_rng(5), seed=5)
     state = d.snapshot(env)
-    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    actions = [space.sample() for _ in range(REPLAY)]
     a, b = d.make_env(), d.make_env()
     assert np.array_equal(d.restore(a, state, seed=11), d.restore(b, state, seed=11))
     assert play(a, actions) == play(b, actions)
@@ -153,14 +163,14 @@ def test_unknown_domain_names_the_known_ones():
 def test_restore_into_a_used_env_equals_restore_into_a_fresh_one(name):
     d = domains.get(name)
     env = d.make_env()
-    env.action_space.seed(6)
+    space = seeded_actions(env, 106)
     walk(d, env, 9, np.random.default_rng(6), seed=6)
     first = d.snapshot(env)
     walk(d, env, 20, np.random.default_rng(7), seed=7)
     second = d.snapshot(env)
     used, fresh = d.make_env(), d.make_env()
     d.restore(used, first)
-    play(used, [env.action_space.sample() for _ in range(15)])
+    play(used, [space.sample() for _ in range(15)])
     assert np.array_equal(d.restore(used, second), d.restore(fresh, second))
-    actions = [env.action_space.sample() for _ in range(REPLAY)]
+    actions = [space.sample() for _ in range(REPLAY)]
     assert play(used, actions) == play(fresh, actions)

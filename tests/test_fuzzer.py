@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 from pifuzz_rllib import domains
@@ -89,3 +95,15 @@ def test_pool_table_has_one_row_per_pair(goto):
     assert table.column("pair_id").to_pylist() == list(range(SMALL.pairs))
     assert table.schema.field("s").type == goto.state_type == table.schema.field("s_relaxed").type
     assert table.schema.field("obs").type == pa.list_(pa.float32())
+
+
+def test_the_same_seed_gives_an_identical_pool_in_another_process(tmp_path):
+    # highway-env rebuilds its action space (with a fresh, unseeded RNG) at every reset.
+    config = Path(__file__).resolve().parent.parent / "configs" / "intersection.yaml"
+    for run in ("a", "b"):
+        subprocess.run(
+            [sys.executable, "-m", "pifuzz_rllib.cli", "fuzz", "--config", str(config), "--pairs", "4",
+             "--out", str(tmp_path / f"{run}.parquet"), "--quiet"],
+            check=True, capture_output=True, env={**os.environ, "PYTHONHASHSEED": {"a": "1", "b": "2"}[run]},
+        )
+    assert pq.read_table(tmp_path / "a.parquet").equals(pq.read_table(tmp_path / "b.parquet"))

@@ -131,6 +131,20 @@ class FlatObservation(gym.wrappers.FlattenObservation):
     """Kinematics observations are (vehicles, features); the policy sees them flat (float32)."""
 
 
+class ObserveAfterStep(gym.Wrapper):
+    """Return the observation of the state the step ends in.
+
+    intersection-v0 observes *before* it clears and spawns vehicles at the end
+    of ``step``, so its observation is one spawn stale and is not a function of
+    the state; a restored env could not return it. This wrapper observes again
+    once the step is over (highway-v0's observation is unchanged by it).
+    """
+
+    def step(self, action: Any):
+        _, reward, terminated, truncated, info = self.env.step(action)
+        return self.env.unwrapped.observation_type.observe(), reward, terminated, truncated, info
+
+
 def class_path(cls: type) -> str:
     return f"{cls.__module__}.{cls.__qualname__}"
 
@@ -262,7 +276,7 @@ class TrafficDomain(Domain):
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*is out of date.*")
             env = gym.make(self.env_id, config=self._config())
-        return FlatObservation(env)
+        return FlatObservation(ObserveAfterStep(env))
 
     def _allowed(self) -> dict[str, type]:
         return {class_path(c): c for c in self.vehicle_classes}
