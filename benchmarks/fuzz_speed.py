@@ -1,6 +1,7 @@
 """Fuzzer speed per domain: pairs per second, and the time a full pool takes here.
 
     python benchmarks/fuzz_speed.py [--seconds 120] [--domains lunar-lander highway ...]
+    python benchmarks/fuzz_speed.py --workers-pairs 100 --domains lunar-lander highway
 
 Each domain's fuzzer runs from its config (``configs/<domain>.yaml``, seed 0)
 until its full pool is found or ``--seconds`` pass. A pool found in the budget
@@ -9,6 +10,11 @@ harder as the pool fills, so the time to the n-th pair is fitted as a power
 law t = a n^b over the second half of the run and extrapolated to the pool
 size; a straight-line projection from the mean rate, which can only be lower,
 is printed beside it.
+
+With ``--workers-pairs N`` it instead times a pool of N pairs built by one
+local fuzzer and by one Ray worker per core, side by side. The shards of a
+parallel run each fill a smaller pool, where states are easier to keep, so the
+ratio can exceed the core count.
 """
 
 from __future__ import annotations
@@ -57,13 +63,41 @@ def measure(name: str, seconds: float) -> dict:
     return row
 
 
+def compare_workers(name: str, pairs: int, workers: int) -> dict:
+    from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+
+    config = load_config(CONFIGS / f"{name}.yaml", **{"fuzz.pairs": pairs})
+    domain = config.domain.build()
+    start = time.perf_counter()
+    fuzz(domain, config.fuzz, config.seed)
+    one = time.perf_counter() - start
+    start = time.perf_counter()
+    fuzz_on_workers(domain, config.fuzz, config.seed, workers)
+    many = time.perf_counter() - start
+    return {"domain": name, "pairs": pairs, "one": one, "many": many}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=120.0, help="time budget per domain")
     p.add_argument("--domains", nargs="+", default=domains.names(), choices=domains.names())
+    p.add_argument("--workers-pairs", type=int, help="time N pairs with 1 worker against one per core")
     args = p.parse_args()
-    print(f"| domain | pool size | pairs found | in (s) | pairs/s | full pool (s) | straight-line (s) |")
-    print(f"|---|---|---|---|---|---|---|")
+    if args.workers_pairs:
+        import os
+
+        from pifuzz_rllib.ray_session import start_ray
+
+        workers = os.cpu_count()
+        start_ray(num_cpus=workers)
+        print(f"| domain | pairs | 1 local fuzzer (s) | {workers} Ray workers (s) | speed-up |")
+        print("|---|---|---|---|---|")
+        for name in args.domains:
+            r = compare_workers(name, args.workers_pairs, workers)
+            print(f"| {name} | {r['pairs']} | {r['one']:.1f} | {r['many']:.1f} | {r['one'] / r['many']:.2f} |", flush=True)
+        return
+    print("| domain | pool size | pairs found | in (s) | pairs/s | full pool (s) | straight-line (s) |")
+    print("|---|---|---|---|---|---|---|")
     for name in args.domains:
         r = measure(name, args.seconds)
         measured = "measured" if r["found"] == r["target"] else "projected"

@@ -25,7 +25,8 @@ def _fuzz(args: argparse.Namespace) -> None:
     from pifuzz_rllib.policies import load_callable
     from pifuzz_rllib.pool import write_pool
 
-    overrides = {k: v for k, v in {"fuzz.pairs": args.pairs, "seed": args.seed}.items() if v is not None}
+    given = {"fuzz.pairs": args.pairs, "fuzz.workers": args.workers, "seed": args.seed}
+    overrides = {k: v for k, v in given.items() if v is not None}
     config = load_config(args.config, **overrides)
     policy = load_callable(args.policy) if args.policy else None
     if not Path(args.out).parent.is_dir():
@@ -33,7 +34,17 @@ def _fuzz(args: argparse.Namespace) -> None:
     domain = config.domain.build()
     start = time.perf_counter()
     with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=args.quiet) as bar:
-        pool = fuzz(domain, config.fuzz, config.seed, policy, progress=lambda n: bar.update(n - bar.n))
+        def progress(n: int) -> None:
+            bar.update(n - bar.n)
+
+        if config.fuzz.workers == 1 and not args.address:
+            pool = fuzz(domain, config.fuzz, config.seed, policy, progress)
+        else:
+            from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+            from pifuzz_rllib.ray_session import start_ray
+
+            start_ray(args.address)
+            pool = fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress)
     pool.fuzz["policy"] = args.policy
     write_pool(args.out, pool)
     c = pool.fuzz["counters"]
@@ -64,6 +75,8 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--pairs", type=int, help="pool size (overrides fuzz.pairs)")
     f.add_argument("--seed", type=int, help="seed (overrides seed)")
     f.add_argument("--policy", help="MODULE:FUNCTION, a callable obs -> action used for p_policy of the mutations")
+    f.add_argument("--workers", type=int, help="parallel fuzzer runs on Ray (overrides fuzz.workers)")
+    f.add_argument("--address", help="Ray cluster to run the workers on (default: a local Ray)")
     f.add_argument("--out", required=True, help="output Parquet file")
     f.add_argument("--quiet", action="store_true", help="no progress bar")
     f.set_defaults(run=_fuzz)

@@ -54,6 +54,7 @@ class FuzzConfig(_Strict):
     fmb: int = Field(ge=2, description="FMB: a mutation takes between 1 and FMB-1 actions")
     p_seed: float = Field(0.8, ge=0, le=1, description="probability to mutate a pool seed, not a fresh reset state")
     p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
+    workers: int = Field(1, ge=1, description="fuzzer runs in parallel on Ray; the pool is their union")
     max_iterations_per_pair: int = Field(
         500, gt=0, description="give up after pairs * this many iterations (CT too high for the domain)"
     )

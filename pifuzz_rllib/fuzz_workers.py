@@ -1,0 +1,98 @@
+"""π-fuzz on Ray: K independent fuzzer runs, one per worker, merged into one pool D.
+
+Shard k fuzzes ``pairs / K`` pairs (rounded so they sum to ``pairs``) from its
+own seed, spawned from the run's seed by ``numpy.random.SeedSequence``; the
+shards are concatenated in worker order. So the same (seed, K) gives the same
+pool, and K = 1 gives exactly the pool of ``fuzzer.fuzz``. CT is enforced
+within each shard, not across shards: D is the union of K π-fuzz runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import ray
+
+from pifuzz_rllib.config import FuzzConfig
+from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.fuzzer import fuzz
+from pifuzz_rllib.policies import Policy
+from pifuzz_rllib.pool import Pool
+
+
+def shard_sizes(pairs: int, workers: int) -> list[int]:
+    """Split ``pairs`` into ``workers`` near-equal shard sizes, largest first."""
+    return [pairs // workers + (k < pairs % workers) for k in range(workers)]
+
+
+def shard_seeds(seed: int, workers: int) -> list[int]:
+    """One independent seed per shard, spawned from ``seed``."""
+    if workers == 1:
+        return [seed]
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(workers)]
+
+
+@ray.remote(num_cpus=0)
+class _Found:
+    """Counts the pairs the shards have found, for the driver's progress bar."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def add(self) -> None:
+        self.n += 1
+
+    def get(self) -> int:
+        return self.n
+
+
+@ray.remote(num_cpus=1)
+def _shard(domain: Domain, settings: FuzzConfig, seed: int, policy: Policy | None, found) -> Pool:
+    return fuzz(domain, settings, seed, policy, progress=lambda _: found.add.remote())
+
+
+def merge(pools: list[Pool], settings: FuzzConfig, seed: int, seeds: list[int]) -> Pool:
+    """Concatenate shard pools in order; counters are summed."""
+    counters = {k: sum(p.fuzz["counters"][k] for p in pools) for k in pools[0].fuzz["counters"]}
+    return Pool(
+        domain=pools[0].domain,
+        s_relaxed=[s for p in pools for s in p.s_relaxed],
+        s=[s for p in pools for s in p.s],
+        obs=np.concatenate([p.obs for p in pools]),
+        fuzz={"settings": settings.model_dump(), "seed": seed, "workers": len(pools), "shard_seeds": seeds,
+              "policy": pools[0].fuzz["policy"], "counters": counters},
+    )
+
+
+def fuzz_on_workers(
+    domain: Domain,
+    settings: FuzzConfig,
+    seed: int,
+    workers: int,
+    policy: Policy | None = None,
+    progress: Callable[[int], Any] | None = None,
+) -> Pool:
+    """Run π-fuzz as ``workers`` Ray tasks (Ray must be initialised) and merge their pools."""
+    seeds = shard_seeds(seed, workers)
+    found = _Found.remote()
+    refs = [
+        _shard.remote(domain, settings.model_copy(update={"pairs": n}), s, policy, found)
+        for n, s in zip(shard_sizes(settings.pairs, workers), seeds)
+    ]
+    pending = list(refs)
+    while pending:
+        _, pending = ray.wait(pending, timeout=0.5)
+        if progress is not None:
+            progress(ray.get(found.get.remote()))
+    try:
+        pools = ray.get(refs)
+    except ray.exceptions.RayTaskError as e:
+        if isinstance(e.cause, PifuzzError):
+            raise PifuzzError(str(e.cause)) from None
+        raise
+    finally:
+        ray.kill(found)
+    return merge(pools, settings, seed, seeds)

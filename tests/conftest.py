@@ -1,0 +1,18 @@
+"""The one Ray session of the test run: 2 local CPUs, a small object store."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    import ray
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    ray.init(num_cpus=2, include_dashboard=False, object_store_memory=200 * 1024**2, log_to_driver=False)
+    assert ray.cluster_resources()["CPU"] == 2
+    yield ray
+    ray.shutdown()
