@@ -46,3 +46,33 @@ def load_callable(spec: str) -> Policy:
     if not callable(fn):
         raise PifuzzError(f"policy {spec!r}: {module!r} has no callable {name!r}")
     return fn
+
+
+def batched(fn: Policy) -> Callable[[Any], Any]:
+    """A batched policy from a per-observation callable (one that sets ``fn.batched = True`` is used as is)."""
+    if getattr(fn, "batched", False):
+        return fn
+
+    import numpy as np
+
+    def batch_policy(obs):
+        return np.asarray([fn(o) for o in obs])
+
+    return batch_policy
+
+
+def resolve(source: Any, observation_space=None, action_space=None, greedy: bool = True, seed: int | None = None):
+    """A batched policy (obs batch -> action batch) from what the user gave.
+
+    ``source`` is a callable, a ``MODULE:FUNCTION`` string, an RLlib checkpoint
+    directory, or a ``rllib_policy.PolicySnapshot`` (weights from a learner).
+    """
+    if callable(source):
+        return batched(source)
+    if isinstance(source, str) and not Path(source).exists() and ":" in source:
+        return batched(load_callable(source))
+    from pifuzz_rllib import rllib_policy
+
+    if isinstance(source, (str, Path)):
+        source = rllib_policy.load_checkpoint(source, observation_space, action_space)
+    return rllib_policy.build_policy(source, action_space, greedy=greedy, seed=seed)

@@ -11,6 +11,9 @@ import pytest
 def ray_session():
     import ray
 
+    import toy
+
+    ray.cloudpickle.register_pickle_by_value(toy)  # the test domain travels to workers by value
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     ray.init(num_cpus=2, include_dashboard=False, object_store_memory=200 * 1024**2, log_to_driver=False)
     assert ray.cluster_resources()["CPU"] == 2

@@ -1,0 +1,270 @@
+"""The test oracle (the paper's bug definition), run batched with early exit.
+
+For a pair (s', s) of the pool D and a policy π, π runs N times from s and N
+times from s'; the i-th run from s and the i-th run from s' use the same
+environment seed (common random numbers). s' is a **bug state** iff
+
+    r(τ'_i) < r(τ_i)   for every i in 1..N,
+
+with r the undiscounted episode return (a discount is an option) and episodes
+ending at the environment's own limits. A single i with r(τ'_i) >= r(τ_i)
+settles "not a bug", so with early exit a pair stops at its first such run.
+
+``LockstepRunner`` steps many (pair, run, side) episodes at once and calls
+the policy once per step on the whole batch; a pair's run i+1 starts only
+when run i is finished and did not settle the verdict, and freed slots are
+refilled at once, so the batch stays full while early-exited pairs drop out.
+
+Exactness: every episode's return is the same whatever else is in the batch,
+so verdicts do not depend on early exit, the number of workers or the order
+of pairs. A matmul's float result for one row can depend on the number of
+rows, so a policy that sets ``fixed_batch = True`` (the RLModule policies do)
+is always called on ``batch`` rows, padded with zeros.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+from collections.abc import Callable, Sequence
+
+import gymnasium as gym
+import numpy as np
+
+from pifuzz_rllib.domains.base import Domain, StateRecord
+from pifuzz_rllib.errors import PifuzzError
+
+BatchPolicy = Callable[[np.ndarray], np.ndarray]
+
+
+def is_bug(returns_relaxed: Sequence[float], returns: Sequence[float]) -> bool:
+    """The paper's verdict: s' is a bug iff r(τ'_i) < r(τ_i) for every run i."""
+    if len(returns_relaxed) != len(returns) or not returns:
+        raise ValueError("the verdict needs the same, non-zero number of runs from s and s'")
+    return all(rr < r for rr, r in zip(returns_relaxed, returns))
+
+
+def settles_not_bug(return_relaxed: float, ret: float) -> bool:
+    """One run with r(τ'_i) >= r(τ_i) settles that s' is not a bug."""
+    return return_relaxed >= ret
+
+
+def run_seed(seed: int, pair_id: int, run: int) -> int:
+    """The env seed of run ``run`` of pair ``pair_id``, shared by s and s' (common random numbers)."""
+    return int(np.random.SeedSequence([seed, pair_id, run]).generate_state(1)[0])
+
+
+@dataclasses.dataclass(frozen=True)
+class OracleSettings:
+    """How the oracle tests a policy."""
+
+    runs: int = 5  # N: paired runs per pair
+    seed: int = 0  # seeds the runs (see run_seed)
+    discount: float = 1.0  # γ of the return r; 1.0: undiscounted
+    greedy: bool = True  # the policy's greedy action, or a sampled one
+    early_exit: bool = True  # stop a pair at its first settling run
+    batch: int = 64  # live episodes per worker
+
+    def __post_init__(self):
+        if self.runs < 1:
+            raise ValueError(f"runs must be at least 1, got {self.runs}")
+        if not 0.0 < self.discount <= 1.0:
+            raise ValueError(f"discount must be in (0, 1], got {self.discount}")
+        if self.batch < 2:
+            raise ValueError(f"batch must be at least 2 (one run is two episodes), got {self.batch}")
+
+
+@dataclasses.dataclass
+class PairResult:
+    """The verdict on one pair, with every run that was done."""
+
+    pair_id: int
+    bug: bool
+    returns: list[float]  # r(τ_i) from s, for the runs done
+    returns_relaxed: list[float]  # r(τ'_i) from s'
+    seeds: list[int]
+    env_steps: int
+
+    @property
+    def runs(self) -> int:
+        return len(self.returns)
+
+
+@dataclasses.dataclass
+class _Pair:
+    pair_id: int
+    s_relaxed: StateRecord
+    s: StateRecord
+    returns: list[float] = dataclasses.field(default_factory=list)
+    returns_relaxed: list[float] = dataclasses.field(default_factory=list)
+    seeds: list[int] = dataclasses.field(default_factory=list)
+    pending: dict[bool, float] = dataclasses.field(default_factory=dict)  # relaxed? -> return of the run in flight
+    env_steps: int = 0
+
+
+@dataclasses.dataclass
+class _Episode:
+    tag: object  # what the scheduler needs to book the return
+    obs: np.ndarray
+    ret: float = 0.0
+    scale: float = 1.0  # γ^t
+    steps: int = 0
+
+
+class _PairScheduler:
+    """Hands out the episodes of the oracle's runs and books their returns."""
+
+    width = 2  # episodes per run: from s and from s'
+
+    def __init__(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]], st: OracleSettings):
+        self.st = st
+        self.todo = deque((_Pair(pid, sr, s), 0) for pid, sr, s in pairs)  # (pair, run) not started
+        self.done: dict[int, PairResult] = {}
+
+    def next_run(self) -> list[tuple[StateRecord, int, object]] | None:
+        """The two episodes (start state, seed, tag) of the next run, or None."""
+        if not self.todo:
+            return None
+        pair, run = self.todo.popleft()
+        seed = run_seed(self.st.seed, pair.pair_id, run)
+        pair.seeds.append(seed)
+        return [(pair.s, seed, (pair, False)), (pair.s_relaxed, seed, (pair, True))]
+
+    def finished(self, tag: tuple[_Pair, bool], ret: float, steps: int) -> None:
+        pair, relaxed = tag
+        pair.pending[relaxed] = ret
+        pair.env_steps += steps
+        if len(pair.pending) < 2:
+            return
+        pair.returns.append(pair.pending.pop(False))
+        pair.returns_relaxed.append(pair.pending.pop(True))
+        settled = self.st.early_exit and settles_not_bug(pair.returns_relaxed[-1], pair.returns[-1])
+        if settled or len(pair.returns) == self.st.runs:
+            self.done[pair.pair_id] = PairResult(
+                pair.pair_id, is_bug(pair.returns_relaxed, pair.returns), pair.returns,
+                pair.returns_relaxed, pair.seeds, pair.env_steps,
+            )
+        else:
+            self.todo.appendleft((pair, len(pair.returns)))  # finish started pairs first
+
+
+class _ResetScheduler:
+    """Episodes from ordinary initial states (env.reset(seed)), for the expected reward."""
+
+    width = 1
+
+    def __init__(self, seeds: Sequence[int]):
+        self.todo = deque(enumerate(seeds))
+        self.returns: dict[int, float] = {}
+        self.env_steps = 0
+
+    def next_run(self) -> list[tuple[None, int, object]] | None:
+        if not self.todo:
+            return None
+        i, seed = self.todo.popleft()
+        return [(None, seed, i)]
+
+    def finished(self, tag: int, ret: float, steps: int) -> None:
+        self.returns[tag] = ret
+        self.env_steps += steps
+
+
+def check_actions(actions: np.ndarray, space: gym.Space, n: int) -> None:
+    """Raise if a batch of ``n`` policy actions does not fit ``space``."""
+    actions = np.asarray(actions)
+    if isinstance(space, gym.spaces.Discrete):
+        ok = actions.shape == (n,) and np.issubdtype(actions.dtype, np.integer)
+        ok = ok and bool(np.all((actions >= space.start) & (actions < space.start + space.n)))
+    else:
+        ok = actions.shape == (n, *space.shape) and bool(np.all(np.isfinite(actions)))
+    if not ok:
+        raise PifuzzError(
+            f"policy actions of shape {actions.shape} and dtype {actions.dtype} do not fit "
+            f"the action space {space} (expected {n} of them)"
+        )
+
+
+class LockstepRunner:
+    """Runs the oracle on pairs with one batched policy call per env step."""
+
+    def __init__(
+        self,
+        domain: Domain,
+        policy: BatchPolicy,
+        settings: OracleSettings,
+        name: str = "policy",
+        envs: list[gym.Env] | None = None,
+    ):
+        """``envs``: a list of the domain's envs to reuse (grown as needed), e.g. across tests."""
+        self.domain, self.policy, self.settings, self.name = domain, policy, settings, name
+        self._envs = [] if envs is None else envs
+
+    def _env(self, slot: int) -> gym.Env:
+        while len(self._envs) <= slot:
+            self._envs.append(self.domain.make_env())
+        return self._envs[slot]
+
+    def test(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]]) -> list[PairResult]:
+        """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given."""
+        scheduler = _PairScheduler(pairs, self.settings)
+        self._run(scheduler)
+        return [scheduler.done[pid] for pid, _, _ in pairs]
+
+    def reset_returns(self, seeds: Sequence[int]) -> tuple[list[float], int]:
+        """Returns of one episode from ``env.reset(seed=k)`` per seed, and the env steps spent."""
+        scheduler = _ResetScheduler(seeds)
+        self._run(scheduler)
+        return [scheduler.returns[i] for i in range(len(seeds))], scheduler.env_steps
+
+    def _run(self, scheduler) -> None:
+        """Step every live episode in lockstep until the scheduler has no more."""
+        st = self.settings
+        live: dict[int, _Episode] = {}  # slot -> episode
+        free = list(range(st.batch))[::-1]
+
+        def refill() -> None:
+            while len(free) >= scheduler.width:
+                run = scheduler.next_run()
+                if run is None:
+                    return
+                for state, seed, tag in run:
+                    slot = free.pop()
+                    env = self._env(slot)
+                    obs = env.reset(seed=seed)[0] if state is None else self.domain.restore(env, state, seed=seed)
+                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
+
+        refill()
+        while live:
+            slots = list(live)
+            actions = self._act(np.stack([live[k].obs for k in slots]))
+            for k, action in zip(slots, actions):
+                ep = live[k]
+                obs, r, term, trunc, _ = self._envs[k].step(action)
+                ep.ret += ep.scale * float(r)
+                ep.scale *= st.discount
+                ep.steps += 1
+                if term or trunc:
+                    del live[k]
+                    free.append(k)
+                    scheduler.finished(ep.tag, ep.ret, ep.steps)
+                else:
+                    ep.obs = np.asarray(obs, dtype=np.float32)
+            refill()
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        n = len(obs)
+        if getattr(self.policy, "fixed_batch", False) and n < self.settings.batch:
+            # A matmul's result for a row depends on the batch's shape; a fixed shape keeps runs exact.
+            obs = np.concatenate([obs, np.zeros((self.settings.batch - n, *obs.shape[1:]), obs.dtype)])
+        try:
+            actions = self.policy(obs)
+        except PifuzzError:
+            raise
+        except Exception as e:
+            raise PifuzzError(f"{self.name} raised {type(e).__name__}: {e}") from None
+        try:
+            actions = np.asarray(actions)[:n]
+            check_actions(actions, self._envs[0].action_space, n)
+        except PifuzzError as e:
+            raise PifuzzError(f"{self.name}: {e}") from None
+        return actions

@@ -1,0 +1,162 @@
+"""The oracle on Ray: K worker actors test a policy on shards of the shared pool D.
+
+The pool is put in the object store once (``ray.put``) and every worker reads
+it from there when it starts; a test sends only the policy (a weight snapshot
+is put once per test) and each worker's pair ids. ``Oracle.submit`` returns at
+once with a ``PendingTest``; training keeps going and collects the result when
+``ready()``. Workers are restarted by Ray if they die, and their shard is
+retried (``max_restarts`` / ``max_task_retries``): a shard's result is
+returned once, so nothing is counted twice. ``resources`` (e.g.
+``{"oracle": 1}``) places the workers on the cluster nodes that offer it, so
+oracle capacity scales apart from the learners.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any
+
+import numpy as np
+import ray
+
+from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.oracle import LockstepRunner, OracleSettings, PairResult
+from pifuzz_rllib.pool import Pool
+
+RETRIES = 3
+
+
+@ray.remote
+class OracleWorker:
+    """Tests policies on pairs of the pool it was started with; keeps its envs across tests."""
+
+    def __init__(self, domain: Domain, pool: tuple[list, list]):
+        import torch
+
+        torch.set_num_threads(1)  # one worker per core
+        self.domain = domain
+        self.s_relaxed, self.s = pool
+        self.envs: list = []
+
+    def test(self, source: Any, pair_ids: list[int], settings: OracleSettings, reset_seeds: list[int],
+             name: str) -> dict:
+        from pifuzz_rllib.policies import resolve
+
+        env = self.envs[0] if self.envs else self.domain.make_env()
+        self.envs[:1] = [env]
+        policy = resolve(source, env.observation_space, env.action_space, settings.greedy, settings.seed)
+        runner = LockstepRunner(self.domain, policy, settings, name=name, envs=self.envs)
+        start = time.perf_counter()
+        results = runner.test([(pid, self.s_relaxed[pid], self.s[pid]) for pid in pair_ids])
+        reset_returns, reset_steps = runner.reset_returns(reset_seeds) if reset_seeds else ([], 0)
+        return {"results": results, "reset_returns": reset_returns, "reset_steps": reset_steps,
+                "seconds": time.perf_counter() - start}
+
+    def pid(self) -> int:
+        import os
+
+        return os.getpid()
+
+
+@dataclasses.dataclass
+class TestResult:
+    """One test of a policy on D: the verdict on every pair, and what it cost."""
+
+    results: list[PairResult]  # in pair id order
+    reset_returns: list[float]  # returns from ordinary initial states
+    env_steps: int  # oracle episodes' steps (restores not counted)
+    seconds: float  # wall time of the whole test
+
+    @property
+    def bugs(self) -> list[int]:
+        """Pair ids whose s' is a bug state."""
+        return [r.pair_id for r in self.results if r.bug]
+
+    @property
+    def runs(self) -> int:
+        return sum(r.runs for r in self.results)
+
+    @property
+    def expected_reward(self) -> float:
+        """Mean return over episodes from ordinary initial states (NaN if none were run)."""
+        return float(np.mean(self.reset_returns)) if self.reset_returns else float("nan")
+
+
+class PendingTest:
+    """A test in flight; ``result()`` gathers it."""
+
+    def __init__(self, refs: list, started: float):
+        self._refs, self._started = refs, started
+
+    def ready(self) -> bool:
+        done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
+        return len(done) == len(self._refs)
+
+    def result(self, timeout: float | None = None) -> TestResult:
+        try:
+            parts = ray.get(self._refs, timeout=timeout)
+        except ray.exceptions.RayTaskError as e:
+            if isinstance(e.cause, PifuzzError):
+                raise PifuzzError(str(e.cause)) from None
+            raise
+        results = sorted((r for p in parts for r in p["results"]), key=lambda r: r.pair_id)
+        return TestResult(
+            results=results,
+            reset_returns=[x for p in parts for x in p["reset_returns"]],
+            env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
+            seconds=time.perf_counter() - self._started,
+        )
+
+
+def default_workers() -> int:
+    """One worker per CPU of the Ray cluster."""
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+class Oracle:
+    """K oracle workers sharing the pool D through the object store."""
+
+    def __init__(self, pool: Pool, workers: int | None = None, num_cpus: float = 1.0,
+                 resources: dict[str, float] | None = None, start_timeout: float = 120.0):
+        """``num_cpus``/``resources`` per worker; raises if the workers cannot be placed in ``start_timeout`` s."""
+        self.pool = pool
+        self.pair_ids = list(range(len(pool)))
+        self._pool_ref = ray.put((pool.s_relaxed, pool.s))
+        options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": RETRIES,
+                   "max_task_retries": RETRIES}
+        k = workers or default_workers()
+        self.workers = [OracleWorker.options(**options).remote(pool.domain, self._pool_ref) for _ in range(k)]
+        started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
+        if len(started) < k:
+            self.shutdown()
+            raise PifuzzError(
+                f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: each needs "
+                f"{num_cpus} CPU and {resources or 'no custom resources'}; the cluster has {ray.available_resources()}"
+            )
+
+    def submit(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0,
+               name: str = "policy") -> PendingTest:
+        """Start testing ``policy`` on every pair of D; returns at once.
+
+        ``policy``: a callable, ``MODULE:FUNCTION``, a checkpoint path or a
+        ``PolicySnapshot``. ``reset_episodes`` episodes from ordinary initial
+        states (seeds spawned from ``settings.seed``) estimate the expected reward.
+        """
+        from pifuzz_rllib.rllib_policy import PolicySnapshot
+
+        source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
+        k = len(self.workers)
+        reset_seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(settings.seed).spawn(reset_episodes)]
+        refs = [w.test.remote(source, self.pair_ids[i::k], settings, reset_seeds[i::k], name)
+                for i, w in enumerate(self.workers)]
+        return PendingTest(refs, time.perf_counter())
+
+    def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
+        """Test ``policy`` and wait for the result."""
+        return self.submit(policy, settings, reset_episodes, name).result()
+
+    def shutdown(self) -> None:
+        for w in self.workers:
+            ray.kill(w)

@@ -1,0 +1,176 @@
+"""RLlib RLModules as batched numpy policies: PPO (Discrete, Box) and DQN, live and from checkpoints."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from ray.rllib.core.columns import Columns
+
+from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.rllib_policy import build_policy, load_checkpoint, snapshot_from_algorithm
+
+B = 16
+
+
+def _build(config_cls, env: str):
+    config = (
+        config_cls()
+        .environment(env)
+        .env_runners(num_env_runners=0)
+        .rl_module(model_config={"fcnet_hiddens": [16, 16]})
+    )
+    if config_cls.__name__ == "PPOConfig":
+        config = config.training(train_batch_size_per_learner=64, minibatch_size=32, num_epochs=1)
+    return config.build_algo()
+
+
+@pytest.fixture(scope="module")
+def ppo_cartpole(ray_session):
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    algo = _build(PPOConfig, "CartPole-v1")
+    yield algo
+    algo.stop()
+
+
+@pytest.fixture(scope="module")
+def ppo_pendulum(ray_session):
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    algo = _build(PPOConfig, "Pendulum-v1")
+    yield algo
+    algo.stop()
+
+
+@pytest.fixture(scope="module")
+def dqn_cartpole(ray_session):
+    from ray.rllib.algorithms.dqn import DQNConfig
+
+    algo = _build(DQNConfig, "CartPole-v1")
+    yield algo
+    algo.stop()
+
+
+def _obs(space: gym.Space, seed: int = 0) -> np.ndarray:
+    """B observations of moderate size (CartPole's bounds are too wide to sample from)."""
+    return np.random.default_rng(seed).normal(size=(B, *space.shape)).astype(np.float32)
+
+
+def _forward(algo, obs: np.ndarray) -> dict:
+    with torch.no_grad():
+        return algo.get_module().forward_inference({Columns.OBS: torch.from_numpy(obs)})
+
+
+def _logits_argmax(algo, obs):
+    return _forward(algo, obs)[Columns.ACTION_DIST_INPUTS].numpy().argmax(axis=-1)
+
+
+def test_ppo_discrete_greedy_is_argmax_of_logits(ppo_cartpole):
+    space = ppo_cartpole.get_module().action_space
+    obs = _obs(ppo_cartpole.get_module().observation_space)
+    actions = build_policy(snapshot_from_algorithm(ppo_cartpole), space)(obs)
+    assert actions.dtype == np.int64 and actions.shape == (B,)
+    np.testing.assert_array_equal(actions, _logits_argmax(ppo_cartpole, obs))
+
+
+def test_ppo_box_greedy_is_unsquashed_mean(ppo_pendulum):
+    from ray.rllib.utils.spaces.space_utils import unsquash_action
+
+    space = ppo_pendulum.get_module().action_space
+    obs = _obs(ppo_pendulum.get_module().observation_space) * 3  # some means fall outside [-1, 1]
+    actions = build_policy(snapshot_from_algorithm(ppo_pendulum), space)(obs)
+    mean = _forward(ppo_pendulum, obs)[Columns.ACTION_DIST_INPUTS].numpy()[:, :1]
+    assert actions.dtype == np.float32 and actions.shape == (B, 1)
+    np.testing.assert_allclose(actions, unsquash_action(mean, space), rtol=1e-6)
+    assert all(space.contains(a) for a in actions)
+
+
+def test_ppo_box_stochastic_is_seeded(ppo_pendulum):
+    space = ppo_pendulum.get_module().action_space
+    snapshot = snapshot_from_algorithm(ppo_pendulum)
+    obs = _obs(ppo_pendulum.get_module().observation_space)
+    first = build_policy(snapshot, space, greedy=False, seed=1)
+    a1 = first(obs)
+    np.testing.assert_array_equal(a1, build_policy(snapshot, space, greedy=False, seed=1)(obs))
+    assert not np.allclose(a1, build_policy(snapshot, space, greedy=False, seed=2)(obs))
+    assert not np.allclose(a1, first(obs)), "each call draws new noise"
+    assert not np.allclose(a1, build_policy(snapshot, space)(obs))
+    assert all(space.contains(a) for a in a1)
+
+
+def test_policy_leaves_torch_global_rng_alone(ppo_pendulum):
+    torch.manual_seed(0)
+    expected = torch.rand(3)
+    torch.manual_seed(0)
+    module = ppo_pendulum.get_module()
+    policy = build_policy(snapshot_from_algorithm(ppo_pendulum), module.action_space, greedy=False)
+    policy(_obs(module.observation_space))
+    assert torch.equal(torch.rand(3), expected)
+
+
+def test_dqn_actions_are_the_modules_argmax_q(dqn_cartpole):
+    space = dqn_cartpole.get_module().action_space
+    obs = _obs(dqn_cartpole.get_module().observation_space)
+    snapshot = snapshot_from_algorithm(dqn_cartpole)
+    assert snapshot.algorithm == "DQN"
+    expected = _forward(dqn_cartpole, obs)[Columns.ACTIONS].numpy()
+    np.testing.assert_array_equal(build_policy(snapshot, space)(obs), expected)
+    np.testing.assert_array_equal(build_policy(snapshot, space, greedy=False, seed=3)(obs), expected)
+
+
+@pytest.mark.parametrize("algo_name", ["ppo_cartpole", "ppo_pendulum", "dqn_cartpole"])
+@pytest.mark.parametrize("greedy", [True, False])
+def test_batch_gives_one_valid_action_per_observation(request, algo_name, greedy):
+    algo = request.getfixturevalue(algo_name)
+    space = algo.get_module().action_space
+    actions = build_policy(snapshot_from_algorithm(algo), space, greedy=greedy, seed=0)(
+        _obs(algo.get_module().observation_space)
+    )
+    assert len(actions) == B
+    assert all(space.contains(a) for a in actions)
+
+
+def test_snapshot_after_training_has_the_new_weights(ppo_cartpole):
+    space = ppo_cartpole.get_module().action_space
+    obs = _obs(ppo_cartpole.get_module().observation_space)
+    before = snapshot_from_algorithm(ppo_cartpole)
+    ppo_cartpole.train()
+    after = snapshot_from_algorithm(ppo_cartpole)
+    assert any(not np.array_equal(before.state[k], after.state[k]) for k in before.state)
+    fresh = build_policy(pickle.loads(pickle.dumps(after)), space)
+    np.testing.assert_array_equal(fresh(obs), _logits_argmax(ppo_cartpole, obs))
+
+
+@pytest.mark.parametrize("algo_name", ["ppo_cartpole", "ppo_pendulum", "dqn_cartpole"])
+def test_checkpoint_round_trip(request, tmp_path, algo_name):
+    algo = request.getfixturevalue(algo_name)
+    module = algo.get_module()
+    obs = _obs(module.observation_space)
+    algo.save_to_path(str(tmp_path))
+    live = build_policy(snapshot_from_algorithm(algo), module.action_space)(obs)
+    loaded = load_checkpoint(tmp_path, module.observation_space, module.action_space)
+    assert loaded.spec.inference_only and set(loaded.state) == set(module.get_state())
+    np.testing.assert_array_equal(build_policy(loaded, module.action_space)(obs), live)
+    module_dir = tmp_path / "learner_group" / "learner" / "rl_module" / "default_policy"
+    np.testing.assert_array_equal(build_policy(load_checkpoint(module_dir), module.action_space)(obs), live)
+
+
+def test_missing_checkpoint_is_a_one_line_error(tmp_path):
+    missing = tmp_path / "no_such_checkpoint"
+    with pytest.raises(PifuzzError, match="checkpoint not found") as err:
+        load_checkpoint(missing)
+    assert str(missing) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_checkpoint_on_other_spaces_is_a_one_line_error(ppo_cartpole, tmp_path):
+    ppo_cartpole.save_to_path(str(tmp_path))
+    bipedal_obs = gym.spaces.Box(-np.inf, np.inf, (24,), np.float32)
+    with pytest.raises(PifuzzError) as err:
+        load_checkpoint(tmp_path, observation_space=bipedal_obs)
+    message = str(err.value)
+    assert str(tmp_path) in message and "\n" not in message
+    assert "(4,)" in message and "(24,)" in message

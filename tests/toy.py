@@ -1,0 +1,100 @@
+"""A domain whose oracle verdicts are known in advance, and policies with known flaws.
+
+Line world: the agent stands at an integer x on a line and must reach x >= 10
+within 30 steps. Action 1 moves +2, action 0 moves -2; with probability 0.2
+(drawn from the env's RNG) a move slips and does nothing. Reward: +1 at the
+goal, -0.01 per step otherwise. The relaxation moves the agent one cell
+closer to the goal, so from s = x the relaxed s' = x + 1 has the other parity.
+
+- ``forward``: always moves right. Under common random numbers s' reaches the
+  goal no later than s, so no pair is a bug.
+- ``odd_trap``: moves right, except on odd cells x >= 5, where it moves left;
+  from an odd cell it never escapes (it oscillates until the time limit). So
+  s' is a bug exactly when s' is odd, i.e. when s is even.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import ClassVar
+
+import gymnasium as gym
+import numpy as np
+import pyarrow as pa
+
+from pifuzz_rllib.domains.base import RNG_TYPE, Domain, rng_from_record, rng_record
+
+GOAL, LIMIT = 10, 30
+
+
+class LineWorld(gym.Env):
+    observation_space = gym.spaces.Box(-100.0, 100.0, shape=(2,), dtype=np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def __init__(self):
+        self.x, self.t = 0, 0
+
+    def obs(self) -> np.ndarray:
+        return np.array([self.x, self.x % 2], dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x, self.t = int(self.np_random.integers(0, 4)), 0
+        return self.obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        if self.np_random.random() >= 0.2:
+            self.x += 2 if int(action) == 1 else -2
+        done = self.x >= GOAL
+        return self.obs(), (1.0 if done else -0.01), done, self.t >= LIMIT, {}
+
+
+@dataclasses.dataclass(frozen=True)
+class Line(Domain):
+    name: ClassVar[str] = "line"
+    state_type: ClassVar[pa.StructType] = pa.struct([("x", pa.int64()), ("t", pa.int64()), ("rng", RNG_TYPE)])
+
+    def make_env(self) -> gym.Env:
+        return LineWorld()
+
+    def snapshot(self, env):
+        return {"x": env.x, "t": env.t, "rng": rng_record(env.np_random)}
+
+    def _restore(self, env, state):
+        env.x, env.t, env._np_random = int(state["x"]), int(state["t"]), rng_from_record(state["rng"])
+        return env.obs()
+
+    def relax(self, state, rng):
+        return {**state, "x": int(state["x"]) + 1}
+
+
+def line_pairs(xs) -> list[tuple[int, dict, dict]]:
+    """Pairs (pair_id, s', s) with s at each x of ``xs``."""
+    d, env = Line(), LineWorld()
+    env.reset(seed=0)
+    out = []
+    for i, x in enumerate(xs):
+        env.x = x
+        s = d.snapshot(env)
+        out.append((i, d.relax(s, None), s))
+    return out
+
+
+def forward(obs: np.ndarray) -> np.ndarray:
+    return np.ones(len(obs), dtype=np.int64)
+
+
+def odd_trap(obs: np.ndarray) -> np.ndarray:
+    x = obs[:, 0].astype(np.int64)
+    return np.where((x % 2 == 1) & (x >= 5), 0, 1).astype(np.int64)
+
+
+def slow_trap(obs: np.ndarray) -> np.ndarray:
+    """``odd_trap``, 20 ms a call: keeps a test in flight long enough to watch it."""
+    time.sleep(0.02)
+    return odd_trap(obs)
+
+
+forward.batched = odd_trap.batched = slow_trap.batched = True  # they take the whole observation batch
