@@ -8,6 +8,7 @@ atomically, so a failed run leaves what was on disk untouched.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -54,6 +55,56 @@ def _fuzz(args: argparse.Namespace) -> None:
     )
 
 
+def _policy_source(spec: str, env):
+    """What the oracle workers get for ``--policy``: a weight snapshot or a callable."""
+    if ":" not in spec or Path(spec).exists():
+        from pifuzz_rllib.rllib_policy import load_checkpoint
+
+        return load_checkpoint(spec, env.observation_space, env.action_space)
+    import ray
+
+    from pifuzz_rllib.policies import load_callable
+
+    fn = load_callable(spec)
+    ray.cloudpickle.register_pickle_by_value(sys.modules[fn.__module__])  # workers need not import it
+    return fn
+
+
+def _test(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from pifuzz_rllib.oracle import OracleSettings
+    from pifuzz_rllib.oracle_workers import Oracle
+    from pifuzz_rllib.pool import read_pool
+    from pifuzz_rllib.ray_session import start_ray
+    from pifuzz_rllib.results import write_results
+
+    if not Path(args.out).parent.is_dir():
+        raise PifuzzError(f"{args.out}: output folder does not exist")
+    pool = read_pool(args.pool)
+    try:
+        settings = OracleSettings(runs=args.runs, seed=args.seed, discount=args.discount, greedy=not args.stochastic,
+                                  early_exit=not args.no_early_exit, batch=args.batch)
+    except ValueError as e:
+        raise PifuzzError(str(e)) from None
+    source = _policy_source(args.policy, pool.domain.make_env())
+    start_ray(args.address)
+    oracle = Oracle(pool, workers=args.workers)
+    with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
+        pending = oracle.submit(source, settings, args.reset_episodes, name=f"policy {args.policy}", progress=True)
+        result = pending.result(progress=lambda n: bar.update(n - bar.n))
+    summary = {"pairs": len(result.results), "bugs": len(result.bugs), "runs": result.runs,
+               "env_steps": result.env_steps, "seconds": result.seconds, "expected_reward": result.expected_reward}
+    write_results(args.out, result, pool.domain, {"policy": args.policy, "pool": str(args.pool),
+                                                   "workers": len(oracle.workers),
+                                                   "settings": dataclasses.asdict(settings), "summary": summary})
+    expected = f", expected reward {result.expected_reward:.2f}" if result.reset_returns else ""
+    print(
+        f"{summary['pairs']} pairs, {summary['bugs']} bugs, {result.runs} runs, {result.env_steps} env steps "
+        f"in {result.seconds:.1f} s ({result.env_steps / result.seconds:.0f} env steps/s){expected} -> {args.out}"
+    )
+
+
 def _pool_info(args: argparse.Namespace) -> None:
     from pifuzz_rllib.pool import pool_info
 
@@ -80,6 +131,22 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--out", required=True, help="output Parquet file")
     f.add_argument("--quiet", action="store_true", help="no progress bar")
     f.set_defaults(run=_fuzz)
+
+    t = sub.add_parser("test", help="test a policy on a pool with the oracle")
+    t.add_argument("--pool", required=True, help="a pool Parquet file (pifuzz fuzz)")
+    t.add_argument("--policy", required=True, help="an RLlib checkpoint directory, or MODULE:FUNCTION (obs -> action)")
+    t.add_argument("--runs", type=int, default=5, help="N: paired runs from s and s' per pair (default 5)")
+    t.add_argument("--workers", type=int, help="oracle workers (default: one per CPU of the Ray cluster)")
+    t.add_argument("--seed", type=int, default=0, help="seeds the runs (default 0)")
+    t.add_argument("--discount", type=float, default=1.0, help="γ of the return (default 1: undiscounted)")
+    t.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
+    t.add_argument("--no-early-exit", action="store_true", help="do all N runs of every pair")
+    t.add_argument("--batch", type=int, default=64, help="live episodes per worker (default 64)")
+    t.add_argument("--reset-episodes", type=int, default=0, help="episodes from resets for the expected reward")
+    t.add_argument("--address", help="Ray cluster to join (default: a local Ray)")
+    t.add_argument("--out", required=True, help="output Parquet file, one row per pair")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(run=_test)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
     info = pool.add_parser("info", help="print a pool's domain, pair count and schema version")

@@ -17,10 +17,10 @@ import ray
 
 from pifuzz_rllib.config import FuzzConfig
 from pifuzz_rllib.domains.base import Domain
-from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.fuzzer import fuzz
 from pifuzz_rllib.policies import Policy
 from pifuzz_rllib.pool import Pool
+from pifuzz_rllib.ray_progress import Counter, gather
 
 
 def shard_sizes(pairs: int, workers: int) -> list[int]:
@@ -33,20 +33,6 @@ def shard_seeds(seed: int, workers: int) -> list[int]:
     if workers == 1:
         return [seed]
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(workers)]
-
-
-@ray.remote(num_cpus=0)
-class _Found:
-    """Counts the pairs the shards have found, for the driver's progress bar."""
-
-    def __init__(self) -> None:
-        self.n = 0
-
-    def add(self) -> None:
-        self.n += 1
-
-    def get(self) -> int:
-        return self.n
 
 
 @ray.remote(num_cpus=1)
@@ -77,22 +63,13 @@ def fuzz_on_workers(
 ) -> Pool:
     """Run π-fuzz as ``workers`` Ray tasks (Ray must be initialised) and merge their pools."""
     seeds = shard_seeds(seed, workers)
-    found = _Found.remote()
+    found = Counter.remote()
     refs = [
         _shard.remote(domain, settings.model_copy(update={"pairs": n}), s, policy, found)
         for n, s in zip(shard_sizes(settings.pairs, workers), seeds)
     ]
-    pending = list(refs)
-    while pending:
-        _, pending = ray.wait(pending, timeout=0.5)
-        if progress is not None:
-            progress(ray.get(found.get.remote()))
     try:
-        pools = ray.get(refs)
-    except ray.exceptions.RayTaskError as e:
-        if isinstance(e.cause, PifuzzError):
-            raise PifuzzError(str(e.cause)) from None
-        raise
+        pools = gather(refs, found, progress)
     finally:
         ray.kill(found)
     return merge(pools, settings, seed, seeds)

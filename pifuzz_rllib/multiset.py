@@ -32,17 +32,14 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 import ray
 
-from pifuzz_rllib.atomic import atomic_path
 from pifuzz_rllib.domains.base import Domain, StateRecord
 from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.files import check_domain, header, read_header, read_parquet, write_parquet
 
 SCHEMA_VERSION = 1
 KIND = "bug-multiset"
-_META = "pifuzz."
-_READ_ERRORS = (pa.ArrowException, OSError)
 
 
 def multiset_schema(domain: Domain) -> pa.Schema:
@@ -66,10 +63,6 @@ def state_key(record: StateRecord) -> str:
     """The identity of a canonical record: sha256 of its sorted-key JSON."""
     text = json.dumps(record, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _same_options(domain: Domain, options: Any) -> bool:
-    return json.loads(json.dumps(domain.options(), sort_keys=True)) == options
 
 
 class BugMultiset:
@@ -153,16 +146,9 @@ class BugMultiset:
 
     def to_table(self) -> pa.Table:
         """C as a table of schema version 1, with its metadata."""
-        meta = {
-            "schema_version": str(SCHEMA_VERSION),
-            "kind": KIND,
-            "domain": self.domain.name,
-            "domain_options": json.dumps(self.domain.options(), sort_keys=True),
-        }
-        schema = multiset_schema(self.domain).with_metadata({_META + k: v for k, v in meta.items()})
+        schema = multiset_schema(self.domain).with_metadata(header(KIND, SCHEMA_VERSION, self.domain))
         ints = [pa.array(c, type=pa.int64()) for c in (self._mult, self._pair, self._first)]
-        cols = [self._state_array(), *ints]
-        return pa.table(cols, schema=schema)
+        return pa.table([self._state_array(), *ints], schema=schema)
 
     @classmethod
     def from_table(cls, domain: Domain, table: pa.Table, source: str = "table") -> BugMultiset:
@@ -185,55 +171,14 @@ class BugMultiset:
 
     def save(self, path: str | Path) -> None:
         """Write C to ``path`` atomically (Parquet, schema version 1)."""
-        with atomic_path(path) as tmp:
-            pq.write_table(self.to_table(), tmp)
+        write_parquet(path, self.to_table())
 
     @classmethod
     def load(cls, path: str | Path, domain: Domain) -> BugMultiset:
         """C from a file written by ``save``; it must belong to ``domain`` with the same options."""
         path = Path(path)
-        _check_metadata(path, domain)
-        try:
-            table = pq.read_table(path)
-        except _READ_ERRORS as e:
-            raise _unreadable(path, e) from None
-        return cls.from_table(domain, table, source=str(path))
-
-
-def _unreadable(path: Path, e: Exception) -> PifuzzError:
-    detail = " ".join(str(e).split())  # Arrow messages can span lines
-    return PifuzzError(f"{path}: not a readable Parquet file (truncated or corrupt?): {detail}")
-
-
-def _read_metadata(path: Path) -> dict[str, str]:
-    try:
-        schema = pq.read_schema(path)
-    except FileNotFoundError:
-        raise PifuzzError(f"{path}: bug-multiset file not found") from None
-    except _READ_ERRORS as e:
-        raise _unreadable(path, e) from None
-    raw = schema.metadata or {}
-    return {k.decode()[len(_META):]: v.decode() for k, v in raw.items() if k.startswith(_META.encode())}
-
-
-def _check_metadata(path: Path, domain: Domain) -> None:
-    meta = _read_metadata(path)
-    if meta.get("kind") != KIND:
-        raise PifuzzError(f"{path}: not a bug-multiset file (pifuzz.kind is {meta.get('kind')!r}, not {KIND!r})")
-    if meta.get("schema_version") != str(SCHEMA_VERSION):
-        raise PifuzzError(
-            f"{path}: bug-multiset schema version {meta.get('schema_version')}; "
-            f"this pifuzz reads version {SCHEMA_VERSION}"
-        )
-    try:
-        options = json.loads(meta.get("domain_options", ""))
-    except json.JSONDecodeError:
-        raise PifuzzError(f"{path}: pifuzz.domain_options is not valid JSON") from None
-    if meta.get("domain") != domain.name or not _same_options(domain, options):
-        raise PifuzzError(
-            f"{path}: bug multiset of domain {meta.get('domain')!r} with options {options}, "
-            f"not {domain.name!r} with options {domain.options()}"
-        )
+        check_domain(path, read_header(path, KIND, SCHEMA_VERSION), domain)
+        return cls.from_table(domain, read_parquet(path, multiset_schema(domain)), source=str(path))
 
 
 # -- the shared C of a training run, as a Ray actor ---------------------------
@@ -299,13 +244,3 @@ def get_or_create_bug_store(
         raise PifuzzError(f"bug store {name!r} holds domain {have[0]!r} with options {have[1]}, "
                           f"not {domain.name!r} with options {domain.options()}")
     return store
-
-
-def unwrap(ref: ray.ObjectRef) -> Any:
-    """``ray.get(ref)``, re-raising a ``PifuzzError`` of the actor as a plain one-line ``PifuzzError``."""
-    try:
-        return ray.get(ref)
-    except ray.exceptions.RayTaskError as e:
-        if isinstance(e.cause, PifuzzError):
-            raise PifuzzError(str(e.cause)) from None
-        raise

@@ -116,8 +116,9 @@ class _PairScheduler:
 
     width = 2  # episodes per run: from s and from s'
 
-    def __init__(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]], st: OracleSettings):
-        self.st = st
+    def __init__(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]], st: OracleSettings,
+                 on_verdict: Callable[[PairResult], None] | None = None):
+        self.st, self.on_verdict = st, on_verdict
         self.todo = deque((_Pair(pid, sr, s), 0) for pid, sr, s in pairs)  # (pair, run) not started
         self.done: dict[int, PairResult] = {}
 
@@ -140,10 +141,13 @@ class _PairScheduler:
         pair.returns_relaxed.append(pair.pending.pop(True))
         settled = self.st.early_exit and settles_not_bug(pair.returns_relaxed[-1], pair.returns[-1])
         if settled or len(pair.returns) == self.st.runs:
-            self.done[pair.pair_id] = PairResult(
+            result = PairResult(
                 pair.pair_id, is_bug(pair.returns_relaxed, pair.returns), pair.returns,
                 pair.returns_relaxed, pair.seeds, pair.env_steps,
             )
+            self.done[pair.pair_id] = result
+            if self.on_verdict is not None:
+                self.on_verdict(result)
         else:
             self.todo.appendleft((pair, len(pair.returns)))  # finish started pairs first
 
@@ -204,9 +208,10 @@ class LockstepRunner:
             self._envs.append(self.domain.make_env())
         return self._envs[slot]
 
-    def test(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]]) -> list[PairResult]:
-        """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given."""
-        scheduler = _PairScheduler(pairs, self.settings)
+    def test(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]],
+             on_verdict: Callable[[PairResult], None] | None = None) -> list[PairResult]:
+        """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given; ``on_verdict`` sees each as it settles."""
+        scheduler = _PairScheduler(pairs, self.settings, on_verdict)
         self._run(scheduler)
         return [scheduler.done[pid] for pid, _, _ in pairs]
 

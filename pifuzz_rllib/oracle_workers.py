@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from pifuzz_rllib.domains.base import Domain
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.oracle import LockstepRunner, OracleSettings, PairResult
 from pifuzz_rllib.pool import Pool
+from pifuzz_rllib.ray_progress import Counter, gather
 
 RETRIES = 3
 
@@ -32,16 +34,16 @@ RETRIES = 3
 class OracleWorker:
     """Tests policies on pairs of the pool it was started with; keeps its envs across tests."""
 
-    def __init__(self, domain: Domain, pool: tuple[list, list]):
+    def __init__(self, domain: Domain, pool: list):
         import torch
 
         torch.set_num_threads(1)  # one worker per core
         self.domain = domain
-        self.s_relaxed, self.s = pool
+        self.s_relaxed, self.s = ray.get(pool[0])  # from the object store, once per worker start
         self.envs: list = []
 
     def test(self, source: Any, pair_ids: list[int], settings: OracleSettings, reset_seeds: list[int],
-             name: str) -> dict:
+             name: str, counter=None) -> dict:
         from pifuzz_rllib.policies import resolve
 
         env = self.envs[0] if self.envs else self.domain.make_env()
@@ -49,7 +51,8 @@ class OracleWorker:
         policy = resolve(source, env.observation_space, env.action_space, settings.greedy, settings.seed)
         runner = LockstepRunner(self.domain, policy, settings, name=name, envs=self.envs)
         start = time.perf_counter()
-        results = runner.test([(pid, self.s_relaxed[pid], self.s[pid]) for pid in pair_ids])
+        tell = None if counter is None else (lambda _: counter.add.remote())
+        results = runner.test([(pid, self.s_relaxed[pid], self.s[pid]) for pid in pair_ids], tell)
         reset_returns, reset_steps = runner.reset_returns(reset_seeds) if reset_seeds else ([], 0)
         return {"results": results, "reset_returns": reset_returns, "reset_steps": reset_steps,
                 "seconds": time.perf_counter() - start}
@@ -63,6 +66,8 @@ class OracleWorker:
 @dataclasses.dataclass
 class TestResult:
     """One test of a policy on D: the verdict on every pair, and what it cost."""
+
+    __test__ = False  # not a pytest class
 
     results: list[PairResult]  # in pair id order
     reset_returns: list[float]  # returns from ordinary initial states
@@ -87,20 +92,16 @@ class TestResult:
 class PendingTest:
     """A test in flight; ``result()`` gathers it."""
 
-    def __init__(self, refs: list, started: float):
-        self._refs, self._started = refs, started
+    def __init__(self, refs: list, started: float, counter=None):
+        self._refs, self._started, self._counter = refs, started, counter
 
     def ready(self) -> bool:
         done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
         return len(done) == len(self._refs)
 
-    def result(self, timeout: float | None = None) -> TestResult:
-        try:
-            parts = ray.get(self._refs, timeout=timeout)
-        except ray.exceptions.RayTaskError as e:
-            if isinstance(e.cause, PifuzzError):
-                raise PifuzzError(str(e.cause)) from None
-            raise
+    def result(self, timeout: float | None = None, progress: Callable[[int], Any] | None = None) -> TestResult:
+        """Wait for the test; ``progress(n)`` is told the number of pairs with a verdict meanwhile."""
+        parts = gather(self._refs, self._counter, progress, timeout)
         results = sorted((r for p in parts for r in p["results"]), key=lambda r: r.pair_id)
         return TestResult(
             results=results,
@@ -127,7 +128,8 @@ class Oracle:
         options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": RETRIES,
                    "max_task_retries": RETRIES}
         k = workers or default_workers()
-        self.workers = [OracleWorker.options(**options).remote(pool.domain, self._pool_ref) for _ in range(k)]
+        # The ref goes in a list: the worker fetches it itself (a restarted worker fetches it again).
+        self.workers = [OracleWorker.options(**options).remote(pool.domain, [self._pool_ref]) for _ in range(k)]
         started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
         if len(started) < k:
             self.shutdown()
@@ -137,21 +139,23 @@ class Oracle:
             )
 
     def submit(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0,
-               name: str = "policy") -> PendingTest:
+               name: str = "policy", progress: bool = False) -> PendingTest:
         """Start testing ``policy`` on every pair of D; returns at once.
 
         ``policy``: a callable, ``MODULE:FUNCTION``, a checkpoint path or a
         ``PolicySnapshot``. ``reset_episodes`` episodes from ordinary initial
         states (seeds spawned from ``settings.seed``) estimate the expected reward.
+        With ``progress``, workers count the pairs they settle (see ``PendingTest.result``).
         """
         from pifuzz_rllib.rllib_policy import PolicySnapshot
 
         source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
         k = len(self.workers)
         reset_seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(settings.seed).spawn(reset_episodes)]
-        refs = [w.test.remote(source, self.pair_ids[i::k], settings, reset_seeds[i::k], name)
+        counter = Counter.remote() if progress else None
+        refs = [w.test.remote(source, self.pair_ids[i::k], settings, reset_seeds[i::k], name, counter)
                 for i, w in enumerate(self.workers)]
-        return PendingTest(refs, time.perf_counter())
+        return PendingTest(refs, time.perf_counter(), counter)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
         """Test ``policy`` and wait for the result."""

@@ -26,6 +26,7 @@ def _import(module: str):
             raise PifuzzError(f"policy file {module!r} not found")
         spec = importlib.util.spec_from_file_location(path.stem, path)
         mod = importlib.util.module_from_spec(spec)
+        sys.modules[path.stem] = mod
         spec.loader.exec_module(mod)
         return mod
     if "" not in sys.path:

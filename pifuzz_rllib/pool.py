@@ -11,9 +11,10 @@ column          type                        meaning
 ``obs``         list<float32>               the policy's observation at s
 ==============  ==========================  ===========================================
 
-File metadata (UTF-8): ``pifuzz.schema_version`` ("1"), ``pifuzz.domain``
-(name), ``pifuzz.domain_options`` (JSON), ``pifuzz.fuzz`` (JSON: settings,
-seed and the fuzzer's counters). Loading a pool reads typed columns only;
+File metadata (UTF-8): ``pifuzz.kind`` ("pair-pool"),
+``pifuzz.schema_version`` ("1"), ``pifuzz.domain`` (name),
+``pifuzz.domain_options`` (JSON), ``pifuzz.fuzz`` (JSON: settings, seed and
+the fuzzer's counters). Loading a pool reads typed columns only;
 nothing in the file is executed.
 """
 
@@ -29,12 +30,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pifuzz_rllib import domains
-from pifuzz_rllib.atomic import atomic_path
 from pifuzz_rllib.domains.base import Domain, StateRecord
 from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.files import check_domain, header, header_options, read_header, read_parquet, write_parquet
 
 SCHEMA_VERSION = 1
-_META = "pifuzz."
+KIND = "pair-pool"
 
 
 @dataclasses.dataclass
@@ -64,13 +65,9 @@ def pool_schema(domain: Domain) -> pa.Schema:
 
 
 def to_table(pool: Pool) -> pa.Table:
-    meta = {
-        "schema_version": str(SCHEMA_VERSION),
-        "domain": pool.domain.name,
-        "domain_options": json.dumps(pool.domain.options(), sort_keys=True),
-        "fuzz": json.dumps(pool.fuzz, sort_keys=True),
-    }
-    schema = pool_schema(pool.domain).with_metadata({_META + k: v for k, v in meta.items()})
+    schema = pool_schema(pool.domain).with_metadata(
+        header(KIND, SCHEMA_VERSION, pool.domain, fuzz=json.dumps(pool.fuzz, sort_keys=True))
+    )
     t = pool.domain.state_type
     return pa.table(
         [
@@ -85,37 +82,18 @@ def to_table(pool: Pool) -> pa.Table:
 
 def write_pool(path: str | Path, pool: Pool) -> None:
     """Write ``pool`` to ``path`` atomically (a reader never sees half a file)."""
-    with atomic_path(path) as tmp:
-        pq.write_table(to_table(pool), tmp)
-
-
-def _metadata(path: Path) -> dict[str, str]:
-    try:
-        schema = pq.read_schema(path)
-    except FileNotFoundError:
-        raise PifuzzError(f"{path}: pool file not found") from None
-    except (pa.ArrowInvalid, OSError) as e:
-        raise PifuzzError(f"{path}: not a readable Parquet file (truncated or corrupt?): {e}") from None
-    raw = schema.metadata or {}
-    meta = {k.decode()[len(_META):]: v.decode() for k, v in raw.items() if k.startswith(_META.encode())}
-    if "schema_version" not in meta:
-        raise PifuzzError(f"{path}: not a pifuzz pool (no pifuzz.schema_version in its metadata)")
-    if meta["schema_version"] != str(SCHEMA_VERSION):
-        raise PifuzzError(
-            f"{path}: pool schema version {meta['schema_version']}; this pifuzz reads version {SCHEMA_VERSION}"
-        )
-    return meta
+    write_parquet(path, to_table(pool))
 
 
 def pool_info(path: str | Path) -> dict[str, Any]:
     """Domain, pair count and schema version of a pool file, from its footer only."""
     path = Path(path)
-    meta = _metadata(path)
+    meta = read_header(path, KIND, SCHEMA_VERSION)
     return {
-        "domain": meta["domain"],
+        "domain": meta.get("domain"),
         "pairs": pq.ParquetFile(path).metadata.num_rows,
         "schema_version": int(meta["schema_version"]),
-        "domain_options": json.loads(meta["domain_options"]),
+        "domain_options": header_options(path, meta),
         "fuzz": json.loads(meta.get("fuzz", "{}")),
     }
 
@@ -123,22 +101,13 @@ def pool_info(path: str | Path) -> dict[str, Any]:
 def read_pool(path: str | Path, expect: Domain | None = None) -> Pool:
     """Load a pool; with ``expect``, it must belong to that domain with the same options."""
     path = Path(path)
-    meta = _metadata(path)
-    if meta["domain"] not in domains.names():
-        raise PifuzzError(f"{path}: pool of unknown domain {meta['domain']!r}")
-    domain = domains.get(meta["domain"], **json.loads(meta["domain_options"]))
-    if expect is not None and (expect.name, expect.options()) != (domain.name, domain.options()):
-        raise PifuzzError(
-            f"{path}: pool belongs to domain {domain.name!r} with options {domain.options()}, "
-            f"not {expect.name!r} with options {expect.options()}"
-        )
-    try:
-        table = pq.read_table(path)
-    except (pa.ArrowInvalid, OSError) as e:
-        raise PifuzzError(f"{path}: not a readable Parquet file (truncated or corrupt?): {e}") from None
-    want = pool_schema(domain)
-    if not table.schema.remove_metadata().equals(want):
-        raise PifuzzError(f"{path}: columns do not match the {domain.name!r} pool schema v{SCHEMA_VERSION}")
+    meta = read_header(path, KIND, SCHEMA_VERSION)
+    if meta.get("domain") not in domains.names():
+        raise PifuzzError(f"{path}: pool of unknown domain {meta.get('domain')!r}")
+    domain = domains.get(meta["domain"], **header_options(path, meta))
+    if expect is not None:
+        check_domain(path, meta, expect)
+    table = read_parquet(path, pool_schema(domain))
     return Pool(
         domain=domain,
         s_relaxed=table.column("s_relaxed").to_pylist(),

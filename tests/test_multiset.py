@@ -12,7 +12,8 @@ import pytest
 
 from pifuzz_rllib import domains
 from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.multiset import BugMultiset, get_or_create_bug_store, unwrap
+from pifuzz_rllib.multiset import BugMultiset, get_or_create_bug_store
+from pifuzz_rllib.ray_progress import unwrap
 
 DOMAIN = domains.get("goto-object")
 

@@ -63,7 +63,7 @@ def test_a_pool_reads_back_identically(pool_file):
 def test_a_pool_is_readable_with_pyarrow_alone(pool_file):
     table = pq.read_table(pool_file)
     meta = {k.decode(): v.decode() for k, v in table.schema.metadata.items() if k.startswith(b"pifuzz.")}
-    assert meta["pifuzz.schema_version"] == str(SCHEMA_VERSION)
+    assert meta["pifuzz.schema_version"] == str(SCHEMA_VERSION) and meta["pifuzz.kind"] == "pair-pool"
     assert meta["pifuzz.domain"] == "goto-object"
     assert json.loads(meta["pifuzz.domain_options"]) == domains.get("goto-object").options()
     row = table.slice(0, 1).to_pylist()[0]
@@ -79,12 +79,12 @@ def test_a_restored_pool_state_replays_like_the_original(pool_file):
 
 
 def test_a_pool_of_another_domain_is_refused(pool_file):
-    with pytest.raises(PifuzzError, match="belongs to domain 'goto-object'.*not 'dynamic-obstacles'"):
+    with pytest.raises(PifuzzError, match="pair-pool of domain 'goto-object'.*not 'dynamic-obstacles'"):
         read_pool(pool_file, expect=domains.get("dynamic-obstacles"))
 
 
 def test_a_pool_of_the_same_domain_with_other_options_is_refused(pool_file):
-    with pytest.raises(PifuzzError, match="belongs to domain 'goto-object'"):
+    with pytest.raises(PifuzzError, match="pair-pool of domain 'goto-object'"):
         read_pool(pool_file, expect=domains.get("goto-object", size=8))
 
 
@@ -92,20 +92,20 @@ def test_a_pool_of_another_schema_version_is_refused(pool_file, tmp_path):
     table = pq.read_table(pool_file)
     meta = {**table.schema.metadata, b"pifuzz.schema_version": b"99"}
     pq.write_table(table.replace_schema_metadata(meta), tmp_path / "v99.parquet")
-    with pytest.raises(PifuzzError, match="schema version 99; this pifuzz reads version 1"):
+    with pytest.raises(PifuzzError, match="pair-pool schema version 99; this pifuzz reads version 1"):
         read_pool(tmp_path / "v99.parquet")
 
 
 def test_a_parquet_file_that_is_not_a_pool_is_refused(tmp_path):
     pq.write_table(pa.table({"x": [1, 2]}), tmp_path / "other.parquet")
-    with pytest.raises(PifuzzError, match="not a pifuzz pool"):
+    with pytest.raises(PifuzzError, match="not a pair-pool file"):
         read_pool(tmp_path / "other.parquet")
 
 
 def test_a_pool_whose_columns_do_not_match_its_domain_is_refused(pool_file, tmp_path):
     table = pq.read_table(pool_file)
     pq.write_table(table.drop_columns(["obs"]).replace_schema_metadata(table.schema.metadata), tmp_path / "x.parquet")
-    with pytest.raises(PifuzzError, match="columns do not match the 'goto-object' pool schema v1"):
+    with pytest.raises(PifuzzError, match="columns do not match the pair-pool schema"):
         read_pool(tmp_path / "x.parquet")
 
 
@@ -216,7 +216,7 @@ def test_the_installed_command_prints_no_traceback(tmp_path):
     result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(tmp_path / "x.parquet")],
                             capture_output=True, text=True)
     assert result.returncode == EXIT_BAD_INPUT
-    assert result.stderr.strip() == f"pifuzz: error: {tmp_path / 'x.parquet'}: pool file not found"
+    assert result.stderr.strip() == f"pifuzz: error: {tmp_path / 'x.parquet'}: pair-pool file not found"
 
 
 @pytest.mark.parametrize("name", domains.names())

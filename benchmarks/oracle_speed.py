@@ -1,0 +1,143 @@
+"""Oracle speed on lunar-lander, side by side in one run.
+
+    python benchmarks/oracle_speed.py [--pool lunar-200.parquet] [--pairs 200] [--runs 5]
+
+Policy: an RLlib PPO RLModule of the default size (MLP 256x256), untrained,
+greedy. Measured on the same pool and machine, one after the other:
+
+(a) a plain sequential oracle, as π-fuzz does it: one episode at a time, one
+    forward pass per step, all N runs of every pair;
+(b) this oracle (batched lockstep episodes, early exit) on 1 Ray worker;
+(c) the same on 2 Ray workers;
+(d) raw env steps per second with random actions and no policy: the ceiling.
+
+It prints the ratios (b)/(a), (c)/(b) and the oracle's env steps per second
+against (d), and checks that (a), (b) and (c) give the same verdicts.
+Without ``--pool`` it first fuzzes a pool of ``--pairs`` pairs (a few minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.config import load_config
+from pifuzz_rllib.oracle import OracleSettings, is_bug, run_seed
+from pifuzz_rllib.pool import read_pool, write_pool
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+def default_size_ppo_snapshot(domain):
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.tune.registry import register_env
+
+    from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
+
+    register_env("bench-lunar", lambda cfg: domain.make_env())
+    algo = PPOConfig().environment("bench-lunar").env_runners(num_env_runners=0).build_algo()
+    snapshot = snapshot_from_algorithm(algo)
+    algo.stop()
+    return snapshot
+
+
+def sequential_oracle(domain, pool, policy, settings: OracleSettings) -> tuple[list[bool], int]:
+    """(a): one episode at a time, one forward per step, all N runs (no early exit)."""
+    env = domain.make_env()
+    verdicts, steps = [], 0
+    for pid in range(len(pool)):
+        returns = {False: [], True: []}
+        for run in range(settings.runs):
+            seed = run_seed(settings.seed, pid, run)
+            for relaxed in (False, True):
+                obs = domain.restore(env, pool.s_relaxed[pid] if relaxed else pool.s[pid], seed=seed)
+                total, done = 0.0, False
+                while not done:
+                    action = policy(np.asarray(obs, dtype=np.float32)[None])[0]
+                    obs, r, term, trunc, _ = env.step(action)
+                    total += float(r)
+                    steps += 1
+                    done = term or trunc
+                returns[relaxed].append(total)
+        verdicts.append(is_bug(returns[True], returns[False]))
+    return verdicts, steps
+
+
+def raw_steps_per_second(domain, seconds: float = 10.0) -> float:
+    """(d): env steps per second with random actions, no policy, one core."""
+    env = domain.make_env()
+    env.reset(seed=0)
+    space = env.action_space
+    space.seed(0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, term, trunc, _ = env.step(space.sample())
+        steps += 1
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--pool", help="a lunar-lander pool (default: fuzz one)")
+    p.add_argument("--pairs", type=int, default=200)
+    p.add_argument("--runs", type=int, default=5)
+    args = p.parse_args()
+
+    from pifuzz_rllib.oracle_workers import Oracle
+    from pifuzz_rllib.ray_session import start_ray
+    from pifuzz_rllib.rllib_policy import build_policy
+
+    start_ray(num_cpus=2)
+    domain = domains.get("lunar-lander")
+    if args.pool:
+        pool = read_pool(args.pool, expect=domain)
+    else:
+        from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+
+        config = load_config(CONFIGS / "lunar-lander.yaml", **{"fuzz.pairs": args.pairs})
+        pool = fuzz_on_workers(domain, config.fuzz, config.seed, workers=2)
+        path = Path(tempfile.gettempdir()) / f"lunar-{args.pairs}.parquet"
+        write_pool(path, pool)
+        print(f"fuzzed {len(pool)} pairs -> {path}")
+    settings = OracleSettings(runs=args.runs, seed=0)
+    snapshot = default_size_ppo_snapshot(domain)
+    env = domain.make_env()
+
+    import torch
+
+    torch.set_num_threads(1)
+    policy = build_policy(snapshot, env.action_space)
+    start = time.perf_counter()
+    verdicts_a, steps_a = sequential_oracle(domain, pool, policy, settings)
+    t_a = time.perf_counter() - start
+
+    timed = {}
+    for k in (1, 2):
+        oracle = Oracle(pool, workers=k)
+        result = oracle.test(snapshot, settings)
+        timed[k] = (result.seconds, result.env_steps, [r.bug for r in result.results])
+        oracle.shutdown()
+    raw = raw_steps_per_second(domain)
+
+    (t_b, steps_b, verdicts_b), (t_c, _, verdicts_c) = timed[1], timed[2]
+    print("| measure | value |\n|---|---|")
+    print(f"| (a) sequential, all N runs | {t_a:.1f} s, {steps_a / t_a:.0f} env steps/s |")
+    print(f"| (b) batched + early exit, 1 worker | {t_b:.1f} s, {steps_b / t_b:.0f} env steps/s |")
+    print(f"| (c) batched + early exit, 2 workers | {t_c:.1f} s |")
+    print(f"| (d) raw env, random actions, 1 core | {raw:.0f} env steps/s |")
+    print(f"| (b)/(a) speed-up | {t_a / t_b:.2f} |")
+    print(f"| (c)/(b) speed-up | {t_b / t_c:.2f} |")
+    print(f"| (b) env steps/s against (d) | {100 * steps_b / t_b / raw:.0f}% |")
+    print(f"| verdicts identical (a) = (b) = (c) | {verdicts_a == verdicts_b == verdicts_c} "
+          f"({sum(verdicts_b)} bugs of {len(pool)}) |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,111 @@
+"""`pifuzz test`, oracle result files and the test log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
+from pifuzz_rllib.config import FuzzConfig
+from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.fuzzer import fuzz
+from pifuzz_rllib.pool import write_pool
+from pifuzz_rllib.results import TestRecord, append_record, read_log
+
+GOTO_POLICIES = '''
+import numpy as np
+
+def forward(obs):
+    return 2
+
+def done_at_once(obs):
+    return 6
+
+def out_of_range(obs):
+    return 9
+
+def crashes(obs):
+    raise ValueError("no such layer")
+'''
+
+
+@pytest.fixture(scope="module")
+def goto_pool(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("pool") / "goto.parquet"
+    write_pool(path, fuzz(domains.get("goto-object"), FuzzConfig(pairs=10, ct=1.0, fmb=10), seed=0))
+    return path
+
+
+@pytest.fixture(scope="module")
+def policies(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("policies") / "goto_policies.py"
+    path.write_text(GOTO_POLICIES)
+    return path
+
+
+def run_test(capsys, pool, policy, out, *extra) -> tuple[int, str, str]:
+    code = main(["test", "--pool", str(pool), "--policy", policy, "--runs", "2", "--workers", "2",
+                 "--out", str(out), "--quiet", *extra])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_pifuzz_test_writes_one_row_per_pair_and_a_summary(ray_session, capsys, goto_pool, policies, tmp_path):
+    out = tmp_path / "results.parquet"
+    code, printed, _ = run_test(capsys, goto_pool, f"{policies}:forward", out, "--reset-episodes", "4")
+    assert code == 0
+    table = pq.read_table(out)
+    assert table.num_rows == 10 and table.column("pair_id").to_pylist() == list(range(10))
+    assert table.schema.metadata[b"pifuzz.kind"] == b"oracle-results"
+    bugs = sum(table.column("bug").to_pylist())
+    assert printed.startswith(f"10 pairs, {bugs} bugs, ") and "env steps/s" in printed and "expected reward" in printed
+    for row in table.to_pylist():
+        assert len(row["returns"]) == len(row["returns_relaxed"]) == len(row["seeds"]) == row["runs"] <= 2
+
+
+@pytest.mark.parametrize("policy, fragment", [
+    ("out_of_range", "do not fit the action space Discrete(7)"),
+    ("crashes", "raised ValueError: no such layer"),
+])
+def test_a_bad_policy_is_named_in_one_line(ray_session, capsys, goto_pool, policies, tmp_path, policy, fragment):
+    code, _, err = run_test(capsys, goto_pool, f"{policies}:{policy}", tmp_path / "r.parquet")
+    assert code == EXIT_BAD_INPUT
+    assert len(err.strip().splitlines()) == 1 and fragment in err and f"{policies}:{policy}" in err
+    assert not (tmp_path / "r.parquet").exists()
+
+
+def test_a_missing_checkpoint_is_named(ray_session, capsys, goto_pool, tmp_path):
+    code, _, err = run_test(capsys, goto_pool, str(tmp_path / "no-checkpoint"), tmp_path / "r.parquet")
+    assert code == EXIT_BAD_INPUT and "no-checkpoint: checkpoint not found" in err
+
+
+def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
+    code = main(["test", "--pool", str(goto_pool), "--policy", f"{policies}:forward", "--runs", "0",
+                 "--out", str(tmp_path / "r.parquet")])
+    assert code == EXIT_BAD_INPUT and "runs must be at least 1" in capsys.readouterr().err
+
+
+# -- the test log ---------------------------------------------------------------------
+
+
+def record(test: int) -> TestRecord:
+    return TestRecord(test=test, iteration=10 * test, env_steps=4000 * test, expected_reward=1.5, bugs=2,
+                      bug_pair_ids=[3, 8], runs=40, oracle_env_steps=900, wall_time=2.5)
+
+
+def test_records_append_to_the_log_in_order(tmp_path):
+    d, log = domains.get("goto-object"), tmp_path / "tests.parquet"
+    for k in range(3):
+        append_record(log, d, record(k))
+    assert read_log(log, d) == [record(0), record(1), record(2)]
+    assert pq.read_table(log).schema.metadata[b"pifuzz.kind"] == b"test-log"
+
+
+def test_a_log_of_another_domain_is_refused(tmp_path):
+    log = tmp_path / "tests.parquet"
+    append_record(log, domains.get("goto-object"), record(0))
+    with pytest.raises(PifuzzError, match="test-log of domain 'goto-object'"):
+        read_log(log, domains.get("lunar-lander"))
