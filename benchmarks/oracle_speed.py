@@ -2,8 +2,12 @@
 
     python benchmarks/oracle_speed.py [--pool lunar-200.parquet] [--pairs 200] [--runs 5]
 
-Policy: an RLlib PPO RLModule of the default size (MLP 256x256), untrained,
-greedy. Measured on the same pool and machine, one after the other:
+Policy: an RLlib PPO RLModule of the default size (MLP 256x256), greedy,
+trained for 40 iterations of 4000 steps (about 2 minutes here; return about
+200), or loaded with ``--checkpoint``. An untrained policy crashes within a
+few steps, so its episodes are shorter than the replay that restores their
+start state, and it measures the restore, not the oracle. Measured on the
+same pool and machine, one after the other:
 
 (a) a plain sequential oracle, as π-fuzz does it: one episode at a time, one
     forward pass per step, all N runs of every pair;
@@ -12,7 +16,9 @@ greedy. Measured on the same pool and machine, one after the other:
 (d) raw env steps per second with random actions and no policy: the ceiling.
 
 It prints the ratios (b)/(a), (c)/(b) and the oracle's env steps per second
-against (d), and checks that (a), (b) and (c) give the same verdicts.
+against (d), and checks that (a), (b) and (c) give the same verdicts. (b)
+and (c) are timed on their second test, with warm workers, as in training,
+where the workers and their envs persist from test to test.
 Without ``--pool`` it first fuzzes a pool of ``--pairs`` pairs (a few minutes).
 """
 
@@ -33,14 +39,25 @@ from pifuzz_rllib.pool import read_pool, write_pool
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
-def default_size_ppo_snapshot(domain):
+def trained_ppo_snapshot(domain, iterations: int = 40):
+    """PPO with RLlib's default model on lunar-lander, trained briefly; its weights."""
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune.registry import register_env
 
     from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
 
     register_env("bench-lunar", lambda cfg: domain.make_env())
-    algo = PPOConfig().environment("bench-lunar").env_runners(num_env_runners=0).build_algo()
+    algo = (
+        PPOConfig()
+        .environment("bench-lunar")
+        .env_runners(num_env_runners=1, num_envs_per_env_runner=4)
+        .training(train_batch_size_per_learner=4000, minibatch_size=128, num_epochs=6, lr=3e-4,
+                  gamma=0.99, lambda_=0.98, entropy_coeff=0.01)
+        .build_algo()
+    )
+    for i in range(iterations):
+        result = algo.train()
+    print(f"trained PPO: return {result['env_runners']['episode_return_mean']:.0f} after {iterations} iterations")
     snapshot = snapshot_from_algorithm(algo)
     algo.stop()
     return snapshot
@@ -88,6 +105,7 @@ def main() -> None:
     p.add_argument("--pool", help="a lunar-lander pool (default: fuzz one)")
     p.add_argument("--pairs", type=int, default=200)
     p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--checkpoint", help="an RLlib lunar-lander checkpoint (default: train PPO briefly)")
     args = p.parse_args()
 
     from pifuzz_rllib.oracle_workers import Oracle
@@ -107,8 +125,13 @@ def main() -> None:
         write_pool(path, pool)
         print(f"fuzzed {len(pool)} pairs -> {path}")
     settings = OracleSettings(runs=args.runs, seed=0)
-    snapshot = default_size_ppo_snapshot(domain)
     env = domain.make_env()
+    if args.checkpoint:
+        from pifuzz_rllib.rllib_policy import load_checkpoint
+
+        snapshot = load_checkpoint(args.checkpoint, env.observation_space, env.action_space)
+    else:
+        snapshot = trained_ppo_snapshot(domain)
 
     import torch
 
@@ -118,15 +141,20 @@ def main() -> None:
     verdicts_a, steps_a = sequential_oracle(domain, pool, policy, settings)
     t_a = time.perf_counter() - start
 
-    timed = {}
+    timed, timed_runs = {}, {}
     for k in (1, 2):
         oracle = Oracle(pool, workers=k)
+        oracle.test(snapshot, settings)  # warm-up: workers build their envs and policy once
         result = oracle.test(snapshot, settings)
         timed[k] = (result.seconds, result.env_steps, [r.bug for r in result.results])
+        timed_runs[k] = [r.runs for r in result.results]
         oracle.shutdown()
     raw = raw_steps_per_second(domain)
 
     (t_b, steps_b, verdicts_b), (t_c, _, verdicts_c) = timed[1], timed[2]
+    runs_b = timed_runs[1]
+    replayed = sum(runs * (len(pool.s[pid]["actions"]) + len(pool.s_relaxed[pid]["actions"]))
+                   for pid, runs in enumerate(runs_b))
     print("| measure | value |\n|---|---|")
     print(f"| (a) sequential, all N runs | {t_a:.1f} s, {steps_a / t_a:.0f} env steps/s |")
     print(f"| (b) batched + early exit, 1 worker | {t_b:.1f} s, {steps_b / t_b:.0f} env steps/s |")
@@ -135,6 +163,8 @@ def main() -> None:
     print(f"| (b)/(a) speed-up | {t_a / t_b:.2f} |")
     print(f"| (c)/(b) speed-up | {t_b / t_c:.2f} |")
     print(f"| (b) env steps/s against (d) | {100 * steps_b / t_b / raw:.0f}% |")
+    print(f"| (b) steps replayed to restore start states | {replayed} (episodes: {steps_b}); "
+          f"with them, {100 * (steps_b + replayed) / t_b / raw:.0f}% of (d) |")
     print(f"| verdicts identical (a) = (b) = (c) | {verdicts_a == verdicts_b == verdicts_c} "
           f"({sum(verdicts_b)} bugs of {len(pool)}) |")
 

@@ -13,4 +13,11 @@ fuzz:
   fmb: 10            # not in π-fuzz: episodes are short (random play ends in ~7 steps)
   p_seed: 0.8
   p_policy: 0.2
+oracle:
+  runs: 5            # N paired runs per pair (the paper gives no N)
+  batch: 64          # live episodes per worker
+  workers: null      # default: one per CPU of the Ray cluster
+  num_cpus: 1
+  resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
+  reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 seed: 0

@@ -16,6 +16,7 @@ from pathlib import Path
 from pifuzz_rllib.errors import PifuzzError
 
 EXIT_BAD_INPUT = 2
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
 def _fuzz(args: argparse.Namespace) -> None:
@@ -73,7 +74,7 @@ def _policy_source(spec: str, env):
 def _test(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from pifuzz_rllib.oracle import OracleSettings
+    from pifuzz_rllib.config import OracleConfig, load_config, validate
     from pifuzz_rllib.oracle_workers import Oracle
     from pifuzz_rllib.pool import read_pool
     from pifuzz_rllib.ray_session import start_ray
@@ -82,16 +83,27 @@ def _test(args: argparse.Namespace) -> None:
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
     pool = read_pool(args.pool)
-    try:
-        settings = OracleSettings(runs=args.runs, seed=args.seed, discount=args.discount, greedy=not args.stochastic,
-                                  early_exit=not args.no_early_exit, batch=args.batch)
-    except ValueError as e:
-        raise PifuzzError(str(e)) from None
+    given = {"oracle.runs": args.runs, "oracle.batch": args.batch, "oracle.discount": args.discount,
+             "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes, "seed": args.seed}
+    given.update({"oracle.greedy": False} if args.stochastic else {})
+    given.update({"oracle.early_exit": False} if args.no_early_exit else {})
+    given = {k: v for k, v in given.items() if v is not None}
+    path = Path(args.config) if args.config else CONFIGS / f"{pool.domain.name}.yaml"
+    if args.config or path.exists():
+        config = load_config(path, **given)
+        read_pool(args.pool, expect=config.domain.build())
+        oracle_config, seed = config.oracle, config.seed
+    else:  # installed without the repo's configs/: the built-in defaults
+        seed = given.pop("seed", 0)
+        oracle_config = validate(OracleConfig, {k.removeprefix("oracle."): v for k, v in given.items()}, "options")
+    settings = oracle_config.settings(seed)
     source = _policy_source(args.policy, pool.domain.make_env())
     start_ray(args.address)
-    oracle = Oracle(pool, workers=args.workers)
+    oracle = Oracle(pool, workers=oracle_config.workers, num_cpus=oracle_config.num_cpus,
+                    resources=oracle_config.resources)
     with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
-        pending = oracle.submit(source, settings, args.reset_episodes, name=f"policy {args.policy}", progress=True)
+        pending = oracle.submit(source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}",
+                                progress=True)
         result = pending.result(progress=lambda n: bar.update(n - bar.n))
     summary = {"pairs": len(result.results), "bugs": len(result.bugs), "runs": result.runs,
                "env_steps": result.env_steps, "seconds": result.seconds, "expected_reward": result.expected_reward}
@@ -135,14 +147,16 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser("test", help="test a policy on a pool with the oracle")
     t.add_argument("--pool", required=True, help="a pool Parquet file (pifuzz fuzz)")
     t.add_argument("--policy", required=True, help="an RLlib checkpoint directory, or MODULE:FUNCTION (obs -> action)")
-    t.add_argument("--runs", type=int, default=5, help="N: paired runs from s and s' per pair (default 5)")
-    t.add_argument("--workers", type=int, help="oracle workers (default: one per CPU of the Ray cluster)")
-    t.add_argument("--seed", type=int, default=0, help="seeds the runs (default 0)")
-    t.add_argument("--discount", type=float, default=1.0, help="γ of the return (default 1: undiscounted)")
+    t.add_argument("--config", help="run config whose oracle section gives the defaults "
+                                     "(default: configs/<the pool's domain>.yaml)")
+    t.add_argument("--runs", type=int, help="N: paired runs from s and s' per pair (oracle.runs)")
+    t.add_argument("--workers", type=int, help="oracle workers (oracle.workers; default: one per CPU)")
+    t.add_argument("--seed", type=int, help="seeds the runs (seed)")
+    t.add_argument("--discount", type=float, help="γ of the return (oracle.discount; 1: undiscounted)")
     t.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
     t.add_argument("--no-early-exit", action="store_true", help="do all N runs of every pair")
-    t.add_argument("--batch", type=int, default=64, help="live episodes per worker (default 64)")
-    t.add_argument("--reset-episodes", type=int, default=0, help="episodes from resets for the expected reward")
+    t.add_argument("--batch", type=int, help="live episodes per worker (oracle.batch)")
+    t.add_argument("--reset-episodes", type=int, help="episodes from resets for the expected reward")
     t.add_argument("--address", help="Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output Parquet file, one row per pair")
     t.add_argument("--quiet", action="store_true", help="no progress bar")

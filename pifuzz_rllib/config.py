@@ -55,14 +55,35 @@ class FuzzConfig(_Strict):
     p_seed: float = Field(0.8, ge=0, le=1, description="probability to mutate a pool seed, not a fresh reset state")
     p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
     workers: int = Field(1, ge=1, description="fuzzer runs in parallel on Ray; the pool is their union")
-    max_iterations_per_pair: int = Field(
-        500, gt=0, description="give up after pairs * this many iterations (CT too high for the domain)"
+    stall_iterations: int = Field(
+        50_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
     )
+
+
+class OracleConfig(_Strict):
+    """The test oracle and its Ray workers."""
+
+    runs: int = Field(5, ge=1, description="N: paired runs from s and s' per pair")
+    discount: float = Field(1.0, gt=0, le=1, description="γ of the return; 1: undiscounted")
+    greedy: bool = Field(True, description="greedy actions (argmax / mean), or sampled ones")
+    early_exit: bool = Field(True, description="stop a pair at its first run with r(τ'_i) >= r(τ_i)")
+    batch: int = Field(64, ge=2, description="live episodes per worker, stepped in lockstep")
+    workers: int | None = Field(None, ge=1, description="K oracle workers; default: one per CPU of the cluster")
+    num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
+    resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
+    reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
+
+    def settings(self, seed: int):
+        from pifuzz_rllib.oracle import OracleSettings
+
+        return OracleSettings(runs=self.runs, seed=seed, discount=self.discount, greedy=self.greedy,
+                              early_exit=self.early_exit, batch=self.batch)
 
 
 class RunConfig(_Strict):
     domain: DomainConfig
     fuzz: FuzzConfig
+    oracle: OracleConfig = Field(default_factory=OracleConfig)
     seed: int = Field(0, ge=0, description="seeds everything in the run")
 
 
@@ -91,13 +112,18 @@ def load_config(path: str | Path, **overrides: Any) -> RunConfig:
         for p in parents:
             node = node.setdefault(p, {})
         node[leaf] = value
+    return validate(RunConfig, raw, str(path))
+
+
+def validate(model: type[BaseModel], raw: dict, where: str):
+    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key."""
     try:
-        return RunConfig.model_validate(raw)
+        return model.model_validate(raw)
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
         msg = err["msg"].removeprefix("Value error, ")
-        raise PifuzzError(f"{path}: {_where(err['loc'])}: {msg}{got}") from None
+        raise PifuzzError(f"{where}: {_where(err['loc'])}: {msg}{got}") from None
 
 
 def to_yaml(config: RunConfig) -> str:

@@ -86,12 +86,12 @@ def fuzz(
     seeds = _SeedPool(domain.snapshot(env), np.asarray(obs, dtype=np.float64))
     s, s_relaxed, found_obs = [], [], []
     n = FuzzCounters()
-    budget = settings.pairs * settings.max_iterations_per_pair
+    last_found = 0  # iteration of the last new pair
     while len(s) < settings.pairs:
-        if n.iterations >= budget:
+        if n.iterations - last_found >= settings.stall_iterations:
             raise PifuzzError(
-                f"fuzzer found {len(s)} of {settings.pairs} pairs in {n.iterations} iterations "
-                f"(CT={settings.ct} may be too high for {domain.name!r}; lower fuzz.ct)"
+                f"fuzzer found {len(s)} of {settings.pairs} pairs, then none in {settings.stall_iterations} "
+                f"iterations (CT={settings.ct} may be too high for {domain.name!r}; lower fuzz.ct)"
             )
         n.iterations += 1
         if rng.random() < settings.p_seed:
@@ -121,6 +121,7 @@ def fuzz(
             n.not_relaxable += 1
             continue
         seeds.add(state, obs)
+        last_found = n.iterations
         s.append(state)
         s_relaxed.append(relaxed)
         found_obs.append(obs)

@@ -18,8 +18,9 @@ refilled at once, so the batch stays full while early-exited pairs drop out.
 Exactness: every episode's return is the same whatever else is in the batch,
 so verdicts do not depend on early exit, the number of workers or the order
 of pairs. A matmul's float result for one row can depend on the number of
-rows, so a policy that sets ``fixed_batch = True`` (the RLModule policies do)
-is always called on ``batch`` rows, padded with zeros.
+rows, so a policy may set ``min_batch``: smaller batches are padded with
+zeros up to it (RLModule policies probe the smallest batch size from which
+their rows are exact, or ask for the full ``batch``).
 """
 
 from __future__ import annotations
@@ -258,9 +259,9 @@ class LockstepRunner:
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n = len(obs)
-        if getattr(self.policy, "fixed_batch", False) and n < self.settings.batch:
-            # A matmul's result for a row depends on the batch's shape; a fixed shape keeps runs exact.
-            obs = np.concatenate([obs, np.zeros((self.settings.batch - n, *obs.shape[1:]), obs.dtype)])
+        pad_to = min(getattr(self.policy, "min_batch", 0), self.settings.batch)
+        if n < pad_to:  # a matmul's result for a row can depend on the batch's shape: see min_batch
+            obs = np.concatenate([obs, np.zeros((pad_to - n, *obs.shape[1:]), obs.dtype)])
         try:
             actions = self.policy(obs)
         except PifuzzError:

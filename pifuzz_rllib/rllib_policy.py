@@ -177,11 +177,12 @@ def build_policy(
         out = module.forward_inference({Columns.OBS: obs})
         if snapshot.algorithm == "DQN":
             return out[Columns.ACTIONS]
-        if sampler is None:
-            dist = module.get_inference_action_dist_cls().from_logits(out[Columns.ACTION_DIST_INPUTS])
-            return dist.to_deterministic().sample()
-        dist = module.get_exploration_action_dist_cls().from_logits(out[Columns.ACTION_DIST_INPUTS])
-        return sampler.sample(dist)
+        inputs = out[Columns.ACTION_DIST_INPUTS]
+        if sampler is None:  # the mode of RLlib's inference distribution, without building it
+            if isinstance(action_space, gym.spaces.Discrete):
+                return inputs.argmax(dim=-1)  # TorchCategorical.to_deterministic()
+            return inputs[:, : inputs.shape[-1] // 2]  # TorchDiagGaussian.to_deterministic(): the mean
+        return sampler.sample(module.get_exploration_action_dist_cls().from_logits(inputs))
 
     def policy(obs_batch: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -190,5 +191,28 @@ def build_policy(
             return actions.astype(np.int64)
         return np.asarray(unsquash_action(actions, action_space), dtype=np.float32)
 
-    policy.fixed_batch = True  # see oracle: call it on a fixed batch shape for exact runs
+    policy.min_batch = _row_exact_from(module_actions, snapshot.spec.observation_space)
     return policy
+
+
+PROBE_SIZES = (16, 17, 31, 32, 33, 48, 63, 64, 65, 100, 127, 128, 200, 256)
+
+
+def _row_exact_from(module_actions, observation_space) -> int:
+    """The smallest batch from which each row's output is independent of the batch's size.
+
+    A matmul's float result for a row can depend on how many rows it is given
+    (BLAS picks kernels by shape). The oracle pads smaller batches up to this
+    size, so every episode gets the same actions whatever else is in its batch.
+    If the probe finds no such size, a huge value makes the oracle pad every
+    batch to its full width.
+    """
+    rng = np.random.default_rng(0)
+    x = torch.from_numpy(rng.normal(size=(PROBE_SIZES[-1], *observation_space.shape)).astype(np.float32))
+    with torch.no_grad():
+        full = module_actions(x)
+        shuffled = torch.flip(x, dims=[0])
+        consistent = torch.equal(module_actions(shuffled), torch.flip(full, dims=[0])) and all(
+            torch.equal(module_actions(x[:m]), full[:m]) for m in PROBE_SIZES
+        )
+    return PROBE_SIZES[0] if consistent else 2**31

@@ -53,7 +53,7 @@ def test_the_same_seed_and_workers_give_an_identical_pool(ray_session, goto):
 
 
 def test_a_shard_error_reaches_the_user_as_one_line(ray_session, goto):
-    hopeless = FuzzConfig(pairs=4, ct=1e9, fmb=10, max_iterations_per_pair=5)
+    hopeless = FuzzConfig(pairs=4, ct=1e9, fmb=10, stall_iterations=5)
     with pytest.raises(PifuzzError, match=r"^fuzzer found 0 of 2 pairs"):
         fuzz_on_workers(goto, hopeless, seed=0, workers=2)
 

@@ -86,7 +86,7 @@ def test_policy_actions_are_used_with_probability_p_policy(goto):
 
 def test_an_unreachable_ct_stops_with_a_clear_error(goto):
     with pytest.raises(domains.PifuzzError, match="found 0 of 5 pairs.*lower fuzz.ct"):
-        fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=10, max_iterations_per_pair=20), seed=0)
+        fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=10, stall_iterations=20), seed=0)
 
 
 def test_pool_table_has_one_row_per_pair(goto):

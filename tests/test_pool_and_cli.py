@@ -197,7 +197,7 @@ def test_a_failed_fuzz_keeps_the_existing_output(tmp_path, capsys):
     out = tmp_path / "pool.parquet"
     out.write_bytes(b"precious")
     path = write_config(tmp_path, "domain: {name: goto-object}\nfuzz: {pairs: 3, ct: 1.0e9, fmb: 3, "
-                                  "max_iterations_per_pair: 5}\n")
+                                  "stall_iterations: 5}\n")
     code, err = run_cli(capsys, "fuzz", "--config", str(path), "--out", str(out), "--quiet")
     assert_one_line_error(code, err, "found 0 of 3 pairs")
     assert out.read_bytes() == b"precious"
