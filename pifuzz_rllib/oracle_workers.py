@@ -111,6 +111,11 @@ class PendingTest:
         )
 
 
+def _compute(resources: dict[str, float]) -> dict[str, float]:
+    """CPUs, GPUs and custom resources (no memory, no node ids)."""
+    return {k: v for k, v in resources.items() if "memory" not in k and not k.startswith("node:")}
+
+
 def default_workers() -> int:
     """One worker per CPU of the Ray cluster."""
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
@@ -135,7 +140,7 @@ class Oracle:
             self.shutdown()
             raise PifuzzError(
                 f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: each needs "
-                f"{num_cpus} CPU and {resources or 'no custom resources'}; the cluster has {ray.available_resources()}"
+                f"{num_cpus} CPU and {resources or 'no custom resources'}; the cluster has {_compute(ray.cluster_resources())}"
             )
 
     def submit(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0,

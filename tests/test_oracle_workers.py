@@ -85,9 +85,15 @@ def test_expected_reward_comes_from_ordinary_reset_episodes(line_oracles):
     assert a.expected_reward == pytest.approx(np.mean(a.reset_returns))
 
 
+def test_workers_go_where_their_custom_resource_is(ray_session):
+    oracle = Oracle(line_pool(), workers=2, num_cpus=0, resources={"oracle": 1})
+    assert oracle.test(toy.odd_trap, SETTINGS).bugs == [0, 2, 4, 6, 8]
+    oracle.shutdown()
+
+
 def test_workers_that_cannot_be_placed_are_an_error_not_a_hang(ray_session):
-    with pytest.raises(PifuzzError, match=r"only 0 of 2 oracle workers started in 2 s.*oracle"):
-        Oracle(line_pool(), workers=2, num_cpus=0.25, resources={"oracle": 1}, start_timeout=2)
+    with pytest.raises(PifuzzError, match=r"only [0-2] of 3 oracle workers started in 2 s: each needs 0 CPU and \{'oracle': 1\}; the cluster has .*'oracle': 2"):
+        Oracle(line_pool(), workers=3, num_cpus=0, resources={"oracle": 1}, start_timeout=2)
 
 
 def test_the_pool_is_put_in_the_object_store_once(ray_session):

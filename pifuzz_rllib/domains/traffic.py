@@ -122,7 +122,8 @@ _REQUIRED = {
     "action", "crashed", "hit", "impact", "check_collisions", "collidable", "solid", "prediction_type",
 }
 _DERIVED = {"road", "lane", "diagonal", "log", "history"}
-_KNOWN = _REQUIRED | set(_OPTIONAL) | _DERIVED | {"color"}
+_NONE = {"goal"}  # highway-env >= 1.12.2: a parking goal, None in these envs (snapshot checks it)
+_KNOWN = _REQUIRED | set(_OPTIONAL) | _DERIVED | _NONE | {"color"}
 _ROAD_KNOWN = {"network", "vehicles", "objects", "np_random", "record_history",
                "neighbour_vehicles_connected_lanes", "steps"}
 
@@ -178,6 +179,9 @@ def vehicle_record(v: Any, allowed: dict[str, type]) -> dict[str, Any]:
         raise TypeError(f"{path} lacks attributes the traffic record needs: {sorted(missing)}")
     if v.log or len(v.history):
         raise ValueError("vehicle log/history are not recorded; disable show_trajectories")
+    for name in _NONE & set(attrs):
+        if attrs[name] is not None:
+            raise ValueError(f"{path}.{name} is set; the traffic record only knows it as None")
     if set(v.action) != {"steering", "acceleration"}:
         raise TypeError(f"{path}: unexpected action keys {sorted(v.action)}")
     rec: dict[str, Any] = {
