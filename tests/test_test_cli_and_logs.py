@@ -109,3 +109,10 @@ def test_a_log_of_another_domain_is_refused(tmp_path):
     append_record(log, domains.get("goto-object"), record(0))
     with pytest.raises(PifuzzError, match="test-log of domain 'goto-object'"):
         read_log(log, domains.get("lunar-lander"))
+
+
+def test_the_readme_job_tests_the_lander_heuristic(ray_session, capsys, tmp_path):
+    pool = tmp_path / "lunar.parquet"
+    write_pool(pool, fuzz(domains.get("lunar-lander"), FuzzConfig(pairs=6, ct=0.65, fmb=25), seed=0))
+    code, printed, _ = run_test(capsys, pool, "pifuzz_rllib.examples.heuristics:lunar_lander", tmp_path / "r.parquet")
+    assert code == 0 and printed.startswith("6 pairs, ")

@@ -1,0 +1,1 @@
+"""Reference policies to test without training anything."""
