@@ -6,4 +6,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 exec ray job submit --address "${RAY_ADDRESS:-http://127.0.0.1:8265}" --working-dir . \
-  --entrypoint-num-cpus 1 -- python -m pifuzz_rllib.cli "$@"
+  -- python -m pifuzz_rllib.cli "$@"

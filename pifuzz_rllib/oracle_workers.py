@@ -1,7 +1,7 @@
 """The oracle on Ray: K worker actors test a policy on shards of the shared pool D.
 
 The pool is put in the object store once (``ray.put``) and every worker reads
-it from there when it starts; a test sends only the policy (a weight snapshot
+it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test) and each worker's pair ids. ``Oracle.submit`` returns at
 once with a ``PendingTest``; training keeps going and collects the result when
 ``ready()``. Workers are restarted by Ray if they die, and their shard is
@@ -34,17 +34,22 @@ RETRIES = 3
 class OracleWorker:
     """Tests policies on pairs of the pool it was started with; keeps its envs across tests."""
 
-    def __init__(self, domain: Domain, pool: list):
+    def __init__(self, domain: Domain):
         import torch
 
         torch.set_num_threads(1)  # one worker per core
         self.domain = domain
-        self.s_relaxed, self.s = ray.get(pool[0])  # from the object store, once per worker start
+        self.pool: tuple[list, list] | None = None
         self.envs: list = []
 
-    def test(self, source: Any, pair_ids: list[int], settings: OracleSettings, reset_seeds: list[int],
+    def test(self, pool: list, source: Any, pair_ids: list[int], settings: OracleSettings, reset_seeds: list[int],
              name: str, counter=None) -> dict:
+        """``pool``: [the ObjectRef of D], fetched from the object store on the first test only."""
         from pifuzz_rllib.policies import resolve
+
+        if self.pool is None:
+            self.pool = ray.get(pool[0])
+        s_relaxed, s = self.pool
 
         env = self.envs[0] if self.envs else self.domain.make_env()
         self.envs[:1] = [env]
@@ -52,7 +57,7 @@ class OracleWorker:
         runner = LockstepRunner(self.domain, policy, settings, name=name, envs=self.envs)
         start = time.perf_counter()
         tell = None if counter is None else (lambda _: counter.add.remote())
-        results = runner.test([(pid, self.s_relaxed[pid], self.s[pid]) for pid in pair_ids], tell)
+        results = runner.test([(pid, s_relaxed[pid], s[pid]) for pid in pair_ids], tell)
         reset_returns, reset_steps = runner.reset_returns(reset_seeds) if reset_seeds else ([], 0)
         return {"results": results, "reset_returns": reset_returns, "reset_steps": reset_steps,
                 "seconds": time.perf_counter() - start}
@@ -116,9 +121,10 @@ def _compute(resources: dict[str, float]) -> dict[str, float]:
     return {k: v for k, v in resources.items() if "memory" not in k and not k.startswith("node:")}
 
 
-def default_workers() -> int:
-    """One worker per CPU of the Ray cluster."""
-    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+def default_workers(num_cpus: float = 1.0) -> int:
+    """As many workers as the cluster's free CPUs hold (at least one)."""
+    free = ray.available_resources().get("CPU", 0.0)
+    return max(1, int(free // num_cpus) if num_cpus > 0 else int(free))
 
 
 class Oracle:
@@ -132,9 +138,8 @@ class Oracle:
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
         options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": RETRIES,
                    "max_task_retries": RETRIES}
-        k = workers or default_workers()
-        # The ref goes in a list: the worker fetches it itself (a restarted worker fetches it again).
-        self.workers = [OracleWorker.options(**options).remote(pool.domain, [self._pool_ref]) for _ in range(k)]
+        k = workers or default_workers(num_cpus)
+        self.workers = [OracleWorker.options(**options).remote(pool.domain) for _ in range(k)]
         started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
         if len(started) < k:
             self.shutdown()
@@ -158,7 +163,8 @@ class Oracle:
         k = len(self.workers)
         reset_seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(settings.seed).spawn(reset_episodes)]
         counter = Counter.remote() if progress else None
-        refs = [w.test.remote(source, self.pair_ids[i::k], settings, reset_seeds[i::k], name, counter)
+        # D travels as a ref inside a list: a worker fetches it once, a restarted worker again.
+        refs = [w.test.remote([self._pool_ref], source, self.pair_ids[i::k], settings, reset_seeds[i::k], name, counter)
                 for i, w in enumerate(self.workers)]
         return PendingTest(refs, time.perf_counter(), counter)
 
