@@ -127,18 +127,21 @@ class Box2DDomain(Domain):
         u = env.unwrapped
         actions = [rec.cast(a) for a in state["actions"]]
         override_at = int(state["override_at"])
-        override = {k: state[k] for k in self._terrain_keys()}
-        for i, a in enumerate(actions):
-            if i == override_at:
-                self._apply_override(u, override)
-            obs = u.step(a)[0]
+        cut = override_at if override_at >= 0 else len(actions)
+        obs = self._replay(u, actions[:cut], obs)
         if override_at >= 0:
-            rec.override_at, rec.override = override_at, override
-            if override_at == len(actions):
-                self._apply_override(u, override)
-                obs = self._observe(u)
+            rec.override_at = override_at
+            rec.override = {k: state[k] for k in self._terrain_keys()}
+            self._apply_override(u, rec.override)
+            obs = self._replay(u, actions[cut:], self._observe(u))
         rec.actions = actions
         set_elapsed_steps(env, int(state["elapsed_steps"]))
+        return obs
+
+    def _replay(self, u: gym.Env, actions: list, obs: Any) -> Any:
+        """Step the unwrapped env through ``actions``; the observation after the last one (``obs`` if none)."""
+        for a in actions:
+            obs = u.step(a)[0]
         return obs
 
     @abc.abstractmethod

@@ -23,6 +23,7 @@ measured from the pad, so the same physical state reads as "higher".
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -41,34 +42,66 @@ CHUNK_X = [W / (CHUNKS - 1) * i for i in range(CHUNKS)]
 PAD = range(CHUNKS // 2 - 2, CHUNKS // 2 + 3)  # chunk heights set to the helipad's
 
 
-def lander_observation(u: gym.Env) -> np.ndarray:
-    """The 8-D observation of LunarLander's current state (as ``step`` computes it)."""
+def lander_state(u: gym.Env) -> list[float]:
+    """LunarLander's state vector (float64), computed exactly as its ``step`` does."""
     pos, vel = u.lander.position, u.lander.linearVelocity
-    return np.array(
-        [
-            (pos.x - W / 2) / (W / 2),
-            (pos.y - (u.helipad_y + ll.LEG_DOWN / ll.SCALE)) / (H / 2),
-            vel.x * (W / 2) / ll.FPS,
-            vel.y * (H / 2) / ll.FPS,
-            u.lander.angle,
-            20.0 * u.lander.angularVelocity / ll.FPS,
-            1.0 if u.legs[0].ground_contact else 0.0,
-            1.0 if u.legs[1].ground_contact else 0.0,
-        ],
-        dtype=np.float32,
+    return [
+        (pos.x - ll.VIEWPORT_W / ll.SCALE / 2) / (ll.VIEWPORT_W / ll.SCALE / 2),
+        (pos.y - (u.helipad_y + ll.LEG_DOWN / ll.SCALE)) / (ll.VIEWPORT_H / ll.SCALE / 2),
+        vel.x * (ll.VIEWPORT_W / ll.SCALE / 2) / ll.FPS,
+        vel.y * (ll.VIEWPORT_H / ll.SCALE / 2) / ll.FPS,
+        u.lander.angle,
+        20.0 * u.lander.angularVelocity / ll.FPS,
+        1.0 if u.legs[0].ground_contact else 0.0,
+        1.0 if u.legs[1].ground_contact else 0.0,
+    ]
+
+
+def lander_observation(u: gym.Env) -> np.ndarray:
+    """The 8-D observation of LunarLander's current state (as ``step`` returns it)."""
+    return np.array(lander_state(u), dtype=np.float32)
+
+
+def shaping(state: list[float]) -> float:
+    """LunarLander's potential-based shaping term, as its ``step`` computes it."""
+    return (
+        -100 * np.sqrt(state[0] * state[0] + state[1] * state[1])
+        - 100 * np.sqrt(state[2] * state[2] + state[3] * state[3])
+        - 100 * abs(state[4])
+        + 10 * state[6]
+        + 10 * state[7]
     )
 
 
-def shaping(obs: np.ndarray) -> float:
-    """LunarLander's potential-based shaping term of an observation."""
-    s = obs.astype(np.float64)
-    return float(
-        -100 * np.sqrt(s[0] ** 2 + s[1] ** 2)
-        - 100 * np.sqrt(s[2] ** 2 + s[3] ** 2)
-        - 100 * abs(s[4])
-        + 10 * s[6]
-        + 10 * s[7]
-    )
+def physics_step(u: gym.Env, action: int) -> None:
+    """The physics of LunarLander's ``step`` for a discrete action without wind or rendering.
+
+    The same RNG draws, impulses and world step in the same float order, without
+    the observation and reward: the replay of a restore (twice as fast).
+    """
+    tip = (math.sin(u.lander.angle), math.cos(u.lander.angle))
+    side = (-tip[1], tip[0])
+    dispersion = [u.np_random.uniform(-1.0, +1.0) / ll.SCALE for _ in range(2)]
+    if action == 2:
+        ox = tip[0] * (ll.MAIN_ENGINE_Y_LOCATION / ll.SCALE + 2 * dispersion[0]) + side[0] * dispersion[1]
+        oy = -tip[1] * (ll.MAIN_ENGINE_Y_LOCATION / ll.SCALE + 2 * dispersion[0]) - side[1] * dispersion[1]
+        impulse_pos = (u.lander.position[0] + ox, u.lander.position[1] + oy)
+        m_power = 1.0
+        u.lander.ApplyLinearImpulse(
+            (-ox * ll.MAIN_ENGINE_POWER * m_power, -oy * ll.MAIN_ENGINE_POWER * m_power), impulse_pos, True
+        )
+    elif action in (1, 3):
+        direction, s_power = action - 2, 1.0
+        ox = tip[0] * dispersion[0] + side[0] * (3 * dispersion[1] + direction * ll.SIDE_ENGINE_AWAY / ll.SCALE)
+        oy = -tip[1] * dispersion[0] - side[1] * (3 * dispersion[1] + direction * ll.SIDE_ENGINE_AWAY / ll.SCALE)
+        impulse_pos = (
+            u.lander.position[0] + ox - tip[0] * 17 / ll.SCALE,
+            u.lander.position[1] + oy + tip[1] * ll.SIDE_ENGINE_HEIGHT / ll.SCALE,
+        )
+        u.lander.ApplyLinearImpulse(
+            (-ox * ll.SIDE_ENGINE_POWER * s_power, -oy * ll.SIDE_ENGINE_POWER * s_power), impulse_pos, True
+        )
+    u.world.Step(1.0 / ll.FPS, 6 * 30, 2 * 30)
 
 
 def smooth_terrain(height: np.ndarray) -> list[float]:
@@ -110,10 +143,19 @@ class LunarLander(Box2DDomain):
             u.sky_polys.append([p1, p2, (p2[0], H), (p1[0], H)])
         u.moon.color1 = u.moon.color2 = (0.0, 0.0, 0.0)
         u.helipad_y = float(override["helipad_y"])
-        u.prev_shaping = shaping(lander_observation(u))
+        u.prev_shaping = shaping(lander_state(u))
 
     def _observe(self, u: gym.Env) -> np.ndarray:
         return lander_observation(u)
+
+    def _replay(self, u: gym.Env, actions: list, obs: Any) -> Any:
+        if u.continuous or u.enable_wind or u.render_mode is not None or not actions:
+            return super()._replay(u, actions, obs)
+        for a in actions:
+            physics_step(u, a)
+        state = lander_state(u)
+        u.prev_shaping = shaping(state)  # what the last step would have left
+        return np.array(state, dtype=np.float32)
 
     def relax(self, state: StateRecord, rng: np.random.Generator) -> StateRecord:
         if int(state["override_at"]) >= 0:
