@@ -16,7 +16,7 @@ fuzz:
 oracle:
   runs: 5            # N paired runs per pair (the paper gives no N)
   batch: 64          # live episodes per worker
-  workers: null      # default: one per CPU of the Ray cluster
+  workers: null      # default: as many as the free CPUs of the Ray cluster hold
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward

@@ -68,7 +68,7 @@ class OracleConfig(_Strict):
     greedy: bool = Field(True, description="greedy actions (argmax / mean), or sampled ones")
     early_exit: bool = Field(True, description="stop a pair at its first run with r(τ'_i) >= r(τ_i)")
     batch: int = Field(64, ge=2, description="live episodes per worker, stepped in lockstep")
-    workers: int | None = Field(None, ge=1, description="K oracle workers; default: one per CPU of the cluster")
+    workers: int | None = Field(None, ge=1, description="K oracle workers; default: as many as the free CPUs of the cluster hold")
     num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
     resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
     reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
