@@ -32,7 +32,7 @@ RETRIES = 3
 
 @ray.remote
 class OracleWorker:
-    """Tests policies on pairs of the pool it was started with; keeps its envs across tests."""
+    """Tests policies on pairs of its Oracle's pool D (fetched once); keeps D and its envs across tests."""
 
     def __init__(self, domain: Domain):
         import torch
