@@ -56,7 +56,7 @@ class FuzzConfig(_Strict):
     p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
     workers: int = Field(1, ge=1, description="fuzzer runs in parallel on Ray; the pool is their union")
     stall_iterations: int = Field(
-        50_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
+        500_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
     )
 
 
