@@ -1,5 +1,5 @@
 # highway: highway-env highway with highway-fast-v0's settings (3 lanes, 20 vehicles,
-# 5 Hz simulation): highway-v0 costs ~190 ms a step here, the fast variant ~20 ms.
+# 5 Hz simulation): highway-v0 took 415 ms a step here, the fast variant 37 ms (busy machine).
 domain:
   name: highway
   options:

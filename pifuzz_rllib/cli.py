@@ -58,13 +58,13 @@ def _fuzz(args: argparse.Namespace) -> None:
 
 def _policy_source(spec: str, env):
     """What the oracle workers get for ``--policy``: a weight snapshot or a callable."""
-    if ":" not in spec or Path(spec).exists():
+    from pifuzz_rllib.policies import is_checkpoint, load_callable
+
+    if is_checkpoint(spec):
         from pifuzz_rllib.rllib_policy import load_checkpoint
 
         return load_checkpoint(spec, env.observation_space, env.action_space)
     import ray
-
-    from pifuzz_rllib.policies import load_callable
 
     fn = load_callable(spec)
     ray.cloudpickle.register_pickle_by_value(sys.modules[fn.__module__])  # workers need not import it
@@ -82,16 +82,19 @@ def _test(args: argparse.Namespace) -> None:
 
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
-    pool = read_pool(args.pool)
     given = {"oracle.runs": args.runs, "oracle.batch": args.batch, "oracle.discount": args.discount,
              "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes, "seed": args.seed}
     given.update({"oracle.greedy": False} if args.stochastic else {})
     given.update({"oracle.early_exit": False} if args.no_early_exit else {})
     given = {k: v for k, v in given.items() if v is not None}
-    path = Path(args.config) if args.config else CONFIGS / f"{pool.domain.name}.yaml"
-    if args.config or path.exists():
-        config = load_config(path, **given)
-        read_pool(args.pool, expect=config.domain.build())
+    if args.config:  # the user's config: the pool must be of its domain
+        config = load_config(args.config, **given)
+        pool = read_pool(args.pool, expect=config.domain.build())
+    else:  # only the oracle section of the domain's shipped config, if there is one
+        pool = read_pool(args.pool)
+        default = CONFIGS / f"{pool.domain.name}.yaml"
+        config = load_config(default, **given) if default.exists() else None
+    if config is not None:
         oracle_config, seed = config.oracle, config.seed
     else:  # installed without the repo's configs/: the built-in defaults
         seed = given.pop("seed", 0)

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pifuzz_rllib.errors import PifuzzError
 
 Policy = Callable[[Any], Any]
@@ -49,12 +51,15 @@ def load_callable(spec: str) -> Policy:
     return fn
 
 
+def is_checkpoint(spec: str) -> bool:
+    """Whether a ``--policy`` string names a checkpoint directory rather than ``MODULE:FUNCTION``."""
+    return ":" not in spec or Path(spec).exists()
+
+
 def batched(fn: Policy) -> Callable[[Any], Any]:
     """A batched policy from a per-observation callable (one that sets ``fn.batched = True`` is used as is)."""
     if getattr(fn, "batched", False):
         return fn
-
-    import numpy as np
 
     def batch_policy(obs):
         return np.asarray([fn(o) for o in obs])
@@ -70,7 +75,7 @@ def resolve(source: Any, observation_space=None, action_space=None, greedy: bool
     """
     if callable(source):
         return batched(source)
-    if isinstance(source, str) and not Path(source).exists() and ":" in source:
+    if isinstance(source, str) and not is_checkpoint(source):
         return batched(load_callable(source))
     from pifuzz_rllib import rllib_policy
 

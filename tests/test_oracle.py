@@ -155,7 +155,7 @@ def linear_policy(env, seed: int):
 @pytest.mark.parametrize("name", domains.names())
 def test_early_exit_gives_the_same_verdicts_on_every_domain(name):
     d = domains.get(name)
-    slow = name in ("highway", "intersection")  # 20-35 ms a step
+    slow = name in ("highway", "intersection")  # tens of ms a step
     pool = fuzz(d, FuzzConfig(pairs=2 if slow else 4, ct=0.0, fmb=3), seed=1)
     pairs = [(i, pool.s_relaxed[i], pool.s[i]) for i in range(len(pool))]
     policy = linear_policy(d.make_env(), seed=2)

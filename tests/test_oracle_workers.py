@@ -96,14 +96,17 @@ def test_workers_that_cannot_be_placed_are_an_error_not_a_hang(ray_session):
         Oracle(line_pool(), workers=3, num_cpus=0, resources={"oracle": 1}, start_timeout=2)
 
 
-def test_the_pool_is_put_in_the_object_store_once(ray_session):
+def test_the_pool_is_put_in_the_object_store_once(ray_session, monkeypatch):
     import ray
 
+    puts = []
+    real_put = ray.put
+    monkeypatch.setattr(ray, "put", lambda value, **kw: puts.append(value) or real_put(value, **kw))
     oracle = Oracle(line_pool(), workers=2, num_cpus=0.25)
-    assert isinstance(oracle._pool_ref, ray.ObjectRef)
-    oracle.test(toy.forward, SETTINGS)
-    oracle.test(toy.forward, SETTINGS)
+    first = oracle.test(toy.forward, SETTINGS)
+    oracle.test(toy.odd_trap, SETTINGS)
     oracle.shutdown()
+    assert len(puts) == 1 and len(puts[0][1]) == len(first.results)  # D, once; the tests put nothing
 
 
 @pytest.mark.parametrize("name", ["lunar-lander", "bipedal"])

@@ -116,3 +116,16 @@ def test_the_readme_job_tests_the_lander_heuristic(ray_session, capsys, tmp_path
     write_pool(pool, fuzz(domains.get("lunar-lander"), FuzzConfig(pairs=6, ct=0.65, fmb=25), seed=0))
     code, printed, _ = run_test(capsys, pool, "pifuzz_rllib.examples.heuristics:lunar_lander", tmp_path / "r.parquet")
     assert code == 0 and printed.startswith("6 pairs, ")
+
+
+def test_a_pool_with_non_default_options_is_tested_without_a_config(ray_session, capsys, policies, tmp_path):
+    pool = tmp_path / "goto8.parquet"
+    write_pool(pool, fuzz(domains.get("goto-object", size=8), FuzzConfig(pairs=4, ct=1.0, fmb=10), seed=0))
+    code, printed, _ = run_test(capsys, pool, f"{policies}:forward", tmp_path / "r.parquet")
+    assert code == 0 and printed.startswith("4 pairs, ")
+
+
+def test_a_pool_that_does_not_match_the_given_config_is_refused(capsys, goto_pool, policies, tmp_path):
+    config = Path(__file__).resolve().parent.parent / "configs" / "lunar-lander.yaml"
+    code, _, err = run_test(capsys, goto_pool, f"{policies}:forward", tmp_path / "r.parquet", "--config", str(config))
+    assert code == EXIT_BAD_INPUT and "pair-pool of domain 'goto-object'" in err

@@ -2,8 +2,8 @@
 
 Variant: ``highway-fast-v0``, i.e. highway-v0 with 3 lanes, 20 other
 vehicles, a 5 Hz simulation, 30 s episodes, ego spacing 1.5, and collisions
-only checked for the ego. highway-v0 itself costs ~190 ms a step on this
-machine against ~20 ms for the fast variant, too slow for fuzzing. 5 discrete
+only checked for the ego. highway-v0 itself took 415 ms a step on this
+machine against 37 ms for the fast variant (11x, a busy machine), too slow for fuzzing. 5 discrete
 meta-actions (LANE_LEFT/IDLE/LANE_RIGHT/FASTER/SLOWER, target speeds
 20/25/30 m/s); the (5, 5) Kinematics observation is flattened to 25 float32s.
 State records: see ``traffic``.
