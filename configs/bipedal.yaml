@@ -16,4 +16,25 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+train:
+  algorithm: PPO
+  iterations: 250      # L: 1M env steps; rl-zoo trains 5M, out of reach of a laptop
+  test_frequency: 0.02 # f (paper): a test every 5 iterations
+  alpha: 0.5           # α (paper)
+  window: 100          # k: returns of the last k ordinary-start episodes
+  starts_batch: 256
+  checkpoint_every: 25
+  env_runners: 1
+  envs_per_env_runner: 8
+  model: {}            # RLlib's default MLP (256x256)
+  hyperparameters:     # rl-baselines3-zoo's BipedalWalker-v3 PPO, without its observation normalisation
+    train_batch_size_per_learner: 4096
+    minibatch_size: 64
+    num_epochs: 10
+    lr: 0.0003
+    gamma: 0.999
+    lambda_: 0.95
+    clip_param: 0.18
+    entropy_coeff: 0.0
+  pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

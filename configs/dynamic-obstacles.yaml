@@ -19,4 +19,25 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+train:
+  algorithm: PPO
+  iterations: 60       # L
+  test_frequency: 0.1  # f: a test every L·f = 6 iterations (paper: 0.02 over longer runs)
+  alpha: 0.5           # α (paper)
+  window: 100          # k: returns of the last k ordinary-start episodes
+  starts_batch: 256
+  checkpoint_every: 10
+  env_runners: 1
+  envs_per_env_runner: 8
+  model:
+    fcnet_hiddens: [64, 64]
+  hyperparameters:
+    train_batch_size_per_learner: 2048
+    minibatch_size: 256
+    num_epochs: 8
+    lr: 0.0005
+    gamma: 0.99
+    lambda_: 0.95
+    entropy_coeff: 0.05   # 0.01 settles on turning in place (return 0, no goal)
+  pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

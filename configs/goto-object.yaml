@@ -20,4 +20,28 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+train:
+  algorithm: DQN       # as in the paper
+  iterations: 100      # L
+  test_frequency: 0.1  # f: a test every L·f = 10 iterations (paper: 0.02 over longer runs)
+  alpha: 0.35          # α (paper, goto-object)
+  window: 100          # k: returns of the last k ordinary-start episodes
+  starts_batch: 256
+  checkpoint_every: 20
+  env_runners: 1
+  envs_per_env_runner: 4
+  model:
+    fcnet_hiddens: [128, 128]
+  hyperparameters:
+    lr: 0.0005
+    gamma: 0.95
+    train_batch_size_per_learner: 64
+    n_step: 3
+    double_q: true
+    dueling: true
+    target_network_update_freq: 500
+    num_steps_sampled_before_learning_starts: 1000
+    epsilon: [[0, 1.0], [20000, 0.05]]
+    replay_buffer_config: {type: PrioritizedEpisodeReplayBuffer, capacity: 50000, alpha: 0.6, beta: 0.4}
+  pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

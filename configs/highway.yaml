@@ -19,4 +19,25 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+train:
+  algorithm: PPO
+  iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)
+  test_frequency: 0.1  # f: a test every L·f iterations (paper: 0.02 over longer runs)
+  alpha: 0.5           # α (paper)
+  window: 100          # k: returns of the last k ordinary-start episodes
+  starts_batch: 256
+  checkpoint_every: 10
+  env_runners: 1
+  envs_per_env_runner: 4
+  model:
+    fcnet_hiddens: [256, 256]
+  hyperparameters:     # HighwayEnv's SB3 PPO script, in RLlib's terms
+    train_batch_size_per_learner: 512
+    minibatch_size: 64
+    num_epochs: 10
+    lr: 0.0005
+    gamma: 0.8
+    lambda_: 0.95
+    entropy_coeff: 0.0
+  pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

@@ -15,4 +15,24 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+train:
+  algorithm: PPO
+  iterations: 50       # L
+  test_frequency: 0.1  # f: a test every L·f = 5 iterations (paper: 0.02 over longer runs)
+  alpha: 0.5           # α (paper)
+  window: 100          # k: returns of the last k ordinary-start episodes
+  starts_batch: 256
+  checkpoint_every: 10
+  env_runners: 1
+  envs_per_env_runner: 4
+  model: {}            # RLlib's default MLP (256x256)
+  hyperparameters:
+    train_batch_size_per_learner: 4000
+    minibatch_size: 128
+    num_epochs: 6
+    lr: 0.0003
+    gamma: 0.99
+    lambda_: 0.98
+    entropy_coeff: 0.01
+  pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

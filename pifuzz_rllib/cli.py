@@ -120,6 +120,62 @@ def _test(args: argparse.Namespace) -> None:
     )
 
 
+def _train_pool(config, out: Path, given: str | None, address: str | None) -> Path:
+    """The pool D of a run: ``--pool``, else ``train.pool``, else one fuzzed into ``out/pool.parquet``."""
+    from pifuzz_rllib.pool import write_pool
+
+    path = given or config.train.pool
+    if path is not None:
+        return Path(path)
+    path = out / "pool.parquet"
+    if path.exists():  # fuzzed by an earlier start of this run
+        return path
+    from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+
+    print(f"no pool given: fuzzing {config.fuzz.pairs} pairs for {config.domain.name} into {path}", file=sys.stderr)
+    pool = fuzz_on_workers(config.domain.build(), config.fuzz, config.seed, config.fuzz.workers)
+    write_pool(path, pool)
+    return path
+
+
+def _train(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from pifuzz_rllib.config import load_config
+    from pifuzz_rllib.ray_session import start_ray
+    from pifuzz_rllib.training import GuidedTraining
+
+    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, "seed": args.seed,
+             "train.pool": args.pool}
+    config = load_config(args.config, **{k: v for k, v in given.items() if v is not None})
+    if config.train is None:
+        raise PifuzzError(f"{args.config}: no train section")
+    out = Path(args.out)
+    if out.exists() and not args.resume and (out / "checkpoints").exists():
+        raise PifuzzError(f"{out}: holds a run already; pass --resume to continue it, or choose another --out")
+    start_ray(args.address)
+    out.mkdir(parents=True, exist_ok=True)
+    pool = None if args.resume else _train_pool(config, out, args.pool, args.address)
+    run = GuidedTraining(config, args.mode, out, pool, resume=args.resume)
+    t = config.train
+    try:
+        with tqdm(total=t.iterations, initial=run.iteration, desc=f"train {args.mode} {config.domain.name}",
+                  unit="it", disable=args.quiet) as bar:
+            def progress(row, run) -> None:
+                bugs = "-" if run.last_bugs is None else run.last_bugs
+                bar.set_postfix_str(f"return {row['ordinary_return_mean']:.2f} p* {row['p_star']:.3f} "
+                                    f"|C| {row['c_unique']}/{row['c_total']} last test bugs {bugs}", refresh=False)
+                bar.update(row["iteration"] - bar.n)
+
+            run.train(progress)
+    finally:
+        run.stop()
+    last = run.records[-1] if run.records else None
+    tail = f", last test: {last.bugs} bugs, expected reward {last.expected_reward:.2f}" if last else ""
+    print(f"{run.iteration} iterations, {run.env_steps} env steps, {len(run.records)} tests, "
+          f"|C| {run.train_rows[-1]['c_unique']} distinct / {run.train_rows[-1]['c_total']} total{tail} -> {out}")
+
+
 def _pool_info(args: argparse.Namespace) -> None:
     from pifuzz_rllib.pool import pool_info
 
@@ -164,6 +220,20 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, help="output Parquet file, one row per pair")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(run=_test)
+
+    r = sub.add_parser("train", help="testing-guided training (Algorithm 1) or standard training with the same tests")
+    r.add_argument("--config", required=True, help="run config with a train section, e.g. configs/lunar-lander.yaml")
+    r.add_argument("--mode", choices=["guided", "standard"], default="guided",
+                   help="guided: Algorithm 1; standard: p* = 0, same tests")
+    r.add_argument("--seed", type=int, help="seed (overrides seed)")
+    r.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
+    r.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
+    r.add_argument("--pool", help="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)")
+    r.add_argument("--out", required=True, help="run folder: checkpoints, logs, TensorBoard events, config")
+    r.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
+    r.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(run=_train)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
     info = pool.add_parser("info", help="print a pool's domain, pair count and schema version")

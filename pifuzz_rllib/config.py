@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pydantic
 import yaml
@@ -80,10 +80,33 @@ class OracleConfig(_Strict):
                               early_exit=self.early_exit, batch=self.batch)
 
 
+class TrainConfig(_Strict):
+    """Testing-guided training (the paper's Algorithm 1) on an RLlib learner."""
+
+    algorithm: Literal["PPO", "DQN"] = Field(description="the RLlib algorithm (paper: DQN for goto-object, else PPO)")
+    iterations: int = Field(gt=0, description="L: training iterations of the run")
+    test_frequency: float = Field(0.02, gt=0, le=1, description="f: test the policy every L·f iterations")
+    alpha: float = Field(0.5, ge=0, le=1, description="α of p* = α(1 − Δ) (paper: 0.5; 0.35 for goto-object)")
+    window: int = Field(100, ge=2, description="k: p* uses the returns of the last k ordinary-start episodes")
+    starts_batch: int = Field(256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration")
+    checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints (and at the end)")
+    env_runners: int = Field(1, ge=0, description="RLlib env runners (0: sample on the driver)")
+    envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
+    model: dict[str, Any] = Field(default_factory=dict, description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens")
+    hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")
+    pool: str | None = Field(None, description="pair pool D (Parquet); none: fuzz one before training")
+
+    @property
+    def test_every(self) -> int:
+        """L·f rounded, at least 1: the iterations between two tests."""
+        return max(1, round(self.iterations * self.test_frequency))
+
+
 class RunConfig(_Strict):
     domain: DomainConfig
     fuzz: FuzzConfig
     oracle: OracleConfig = Field(default_factory=OracleConfig)
+    train: TrainConfig | None = None
     seed: int = Field(0, ge=0, description="seeds everything in the run")
 
 

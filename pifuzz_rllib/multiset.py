@@ -218,6 +218,15 @@ class BugStore:
         self._c = BugMultiset.load(path, self._c.domain)
         return self.counts()
 
+    def table(self) -> pa.Table:
+        """C as an Arrow table (``BugMultiset.to_table``), for a caller on another node to save."""
+        return self._c.to_table()
+
+    def replace(self, table: pa.Table) -> tuple[int, int]:
+        """Replace C by the contents of ``table`` (``BugMultiset.from_table``); returns the new ``counts()``."""
+        self._c = BugMultiset.from_table(self._c.domain, table)
+        return self.counts()
+
 
 def get_or_create_bug_store(
     name: str,

@@ -97,9 +97,13 @@ def read_log(path: str | Path, domain: Domain) -> list[TestRecord]:
     return [TestRecord(**row) for row in read_parquet(path, LOG_SCHEMA).to_pylist()]
 
 
-def append_record(path: str | Path, domain: Domain, record: TestRecord) -> None:
-    """Append ``record`` to the log at ``path`` (rewritten atomically: a crash loses nothing written)."""
-    records = read_log(path, domain) + [record]
+def write_log(path: str | Path, domain: Domain, records: list[TestRecord]) -> None:
+    """Write the test log ``records`` to ``path`` atomically."""
     meta = header(LOG_KIND, SCHEMA_VERSION, domain)
     table = pa.Table.from_pylist([dataclasses.asdict(r) for r in records], schema=LOG_SCHEMA.with_metadata(meta))
     write_parquet(path, table)
+
+
+def append_record(path: str | Path, domain: Domain, record: TestRecord) -> None:
+    """Append ``record`` to the log at ``path`` (rewritten atomically: a crash loses nothing written)."""
+    write_log(path, domain, read_log(path, domain) + [record])

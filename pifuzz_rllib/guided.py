@@ -1,0 +1,121 @@
+"""The RLlib glue of testing-guided training: one env wrapper and one callback class.
+
+Data flow in an env runner:
+
+1. Each iteration the trainer broadcasts ``(states, p*)`` to every runner
+   (``broadcast_starts``): a batch of bug states pre-sampled from C with
+   multiplicity weights, so runners never call the multiset actor per episode.
+2. ``on_episode_created`` runs before every sub-env reset, the initial one and
+   each autoreset (``on_episode_start`` is too late: the first observation is
+   recorded by then). It tosses the p* coin in the sub-env's
+   ``BugStartWrapper``; on heads the wrapper's next ``reset`` restores a state
+   drawn uniformly from the batch instead of resetting.
+3. ``on_episode_start`` counts the bug-state starts and ``on_episode_end``
+   keeps the return of each episode from an ordinary start (the input of p*);
+   the trainer collects both with ``collect_runner_stats`` after every iteration.
+
+RLlib never passes ``reset(options=...)``, hence the coin in the callback and
+the armed state in the wrapper.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from ray.rllib.callbacks.callbacks import RLlibCallback
+
+from pifuzz_rllib.domains.base import Domain, StateRecord
+
+BUG_START = "pifuzz_bug_start"  # episode.custom_data key: the episode began at a state of C
+
+
+class BugStartWrapper(gym.Wrapper):
+    """Starts an episode from an armed bug state s' of C instead of the env's own reset."""
+
+    def __init__(self, env: gym.Env, domain: Domain, seed: Any):
+        super().__init__(env)
+        self.domain = domain
+        self._rng = np.random.default_rng(seed)
+        self.starts: list[StateRecord] = []
+        self.p_star = 0.0
+        self._armed: StateRecord | None = None
+        self.start_state: StateRecord | None = None  # the state the running episode began at, if from C
+
+    def set_starts(self, starts: list[StateRecord], p_star: float) -> None:
+        """The latest broadcast: a batch of states drawn from C and the probability p*."""
+        self.starts, self.p_star = list(starts), float(p_star)
+
+    def toss(self) -> bool:
+        """Decide the next episode's start: with probability p* (if there are states) a state of C."""
+        self._armed = None
+        if self.starts and self._rng.random() < self.p_star:
+            self._armed = self.starts[int(self._rng.integers(len(self.starts)))]
+        return self._armed is not None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:  # RLlib's seeded first reset also seeds the coin and the restore seeds
+            self._rng = np.random.default_rng([seed, 1])
+        if self._armed is None:
+            self.start_state = None
+            return self.env.reset(seed=seed, options=options)
+        state, self._armed = self._armed, None
+        obs = self.domain.restore(self.env, state, seed=int(self._rng.integers(2**31 - 1)))
+        self.start_state = state
+        return obs, {BUG_START: True}
+
+
+def make_training_env(domain: Domain, seed: int, worker_index: int, env_number: int) -> BugStartWrapper:
+    """The env of one sub-env of a runner: the domain's env under a ``BugStartWrapper``."""
+    return BugStartWrapper(domain.make_env(), domain, [seed, worker_index, env_number])
+
+
+class GuidedCallbacks(RLlibCallback):
+    """Tosses the p* coin before each sub-env reset and records what each episode started from."""
+
+    def on_episode_created(self, *, episode, env_runner=None, env=None, env_index: int = 0, **kwargs) -> None:
+        episode.custom_data[BUG_START] = env.envs[env_index].get_wrapper_attr("toss")()
+
+    def on_episode_start(self, *, episode, env_runner=None, **kwargs) -> None:
+        if episode.custom_data.get(BUG_START):
+            runner_stats(env_runner)["bug_starts"] += 1
+
+    def on_episode_end(self, *, episode, env_runner=None, **kwargs) -> None:
+        if not episode.custom_data.get(BUG_START):
+            runner_stats(env_runner)["returns"].append(float(episode.get_return()))
+
+
+def runner_stats(env_runner) -> dict[str, Any]:
+    """The stats an env runner gathered since they were last collected (created on first use)."""
+    if not hasattr(env_runner, "_pifuzz_stats"):
+        env_runner._pifuzz_stats = {"returns": [], "bug_starts": 0}
+    return env_runner._pifuzz_stats
+
+
+def sub_envs(env_runner) -> list[gym.Env]:
+    """A runner's sub-envs (none for a local runner that does not sample)."""
+    env = getattr(env_runner, "env", None)
+    return [] if env is None else list(env.unwrapped.envs)
+
+
+def broadcast_starts(algo, starts: list[StateRecord], p_star: float, remote_ids: list[int] | None = None) -> None:
+    """Send the batch of C's states and p* to every sub-env of every runner (or of the runners ``remote_ids``)."""
+
+    def send(env_runner) -> None:
+        for e in sub_envs(env_runner):
+            e.get_wrapper_attr("set_starts")(starts, p_star)
+
+    algo.env_runner_group.foreach_env_runner(send, remote_worker_ids=remote_ids, local_env_runner=remote_ids is None)
+
+
+def collect_runner_stats(algo) -> tuple[list[float], int]:
+    """Ordinary-start returns (in completion order, runner by runner) and bug starts since the last call."""
+
+    def take(env_runner) -> dict[str, Any]:
+        stats = runner_stats(env_runner)
+        env_runner._pifuzz_stats = {"returns": [], "bug_starts": 0}
+        return stats
+
+    parts = algo.env_runner_group.foreach_env_runner(take, local_env_runner=True)
+    return [r for p in parts for r in p["returns"]], sum(p["bug_starts"] for p in parts)

@@ -1,0 +1,379 @@
+"""Testing-guided training, the paper's Algorithm 1, on an RLlib PPO or DQN learner.
+
+One iteration (``GuidedTraining.iterate``):
+
+1. ``algo.train()``: the env runners sample, starting each episode from a state
+   of C with probability p* (``guided.BugStartWrapper``), and the learner updates.
+2. Collect the returns of the ordinary-start episodes (the input of p*) and
+   the number of bug-state starts (``guided.collect_runner_stats``).
+3. Every L·f iterations, hand the current weights to the oracle (``Oracle.submit``,
+   asynchronous: training goes on while the oracle tests D).
+4. Collect the tests that are done: add their bug states s' to C (a state
+   found again gains multiplicity) and append a record to the test log.
+5. p* = α(1 − Δ) over the last k ordinary returns (``pstar.p_star``; always 0
+   in ``standard`` mode), and a batch of states pre-sampled from C, are
+   broadcast to every env runner (``guided.broadcast_starts``).
+
+Outputs in the run folder: ``config.yaml`` (the full resolved config),
+``train-log.parquet`` (one row per iteration: p*, |C|, bug starts, the returns
+p* came from), ``test-log.parquet`` (one row per test: Fig. 1 and Fig. 2),
+``bugs.parquet`` (C), ``tb/`` (TensorBoard events) and ``checkpoints/``.
+
+A checkpoint (``checkpoints/iteration_NNNNNN/``) holds the Algorithm
+(``algo.save_to_path``) and the run's own state: C, the p* window, both logs
+and the pool's path and digest. Tests still in flight are waited for before a
+checkpoint is written, so a resumed run neither loses nor repeats a bug or a
+test record.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import math
+import os
+import shutil
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import ray
+
+from pifuzz_rllib import guided
+from pifuzz_rllib.config import RunConfig, to_yaml
+from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.files import check_domain, header, read_header, read_parquet, write_parquet
+from pifuzz_rllib.multiset import BugMultiset, get_or_create_bug_store
+from pifuzz_rllib.oracle_workers import Oracle, PendingTest
+from pifuzz_rllib.pool import Pool, read_pool
+from pifuzz_rllib.pstar import p_star
+from pifuzz_rllib.results import TestRecord, read_log, write_log
+
+MODES = ("guided", "standard")
+TRAIN_KIND, STATE_KIND, SCHEMA_VERSION = "train-log", "run-state", 1
+
+TRAIN_SCHEMA = pa.schema(
+    [
+        ("iteration", pa.int64()),
+        ("env_steps", pa.int64()),  # training env steps so far
+        ("episode_return_mean", pa.float64()),  # RLlib's smoothed mean over all starts (NaN before the first episode)
+        ("ordinary_return_mean", pa.float64()),  # mean of the window: ordinary starts only (NaN if none yet)
+        ("returns", pa.list_(pa.float64())),  # ordinary-start returns finished in this iteration
+        ("window", pa.list_(pa.float64())),  # the last k ordinary returns: p* is computed from these
+        ("p_star", pa.float64()),  # broadcast after this iteration (0 in standard mode)
+        ("bug_starts", pa.int64()),  # episodes of this iteration that started at a state of C
+        ("c_unique", pa.int64()),
+        ("c_total", pa.int64()),
+        ("test_submitted", pa.int64()),  # the test started after this iteration, or -1
+        ("tests_collected", pa.list_(pa.int64())),  # tests whose result came back after this iteration
+        ("tests_in_flight", pa.int64()),
+        ("seconds", pa.float64()),  # wall time of the iteration, testing bookkeeping included
+    ]
+)
+
+STATE_SCHEMA = pa.schema(
+    [
+        ("iteration", pa.int64()),
+        ("tests", pa.int64()),  # tests submitted so far
+        ("window", pa.list_(pa.float64())),
+        ("mode", pa.string()),
+        ("seed", pa.int64()),
+        ("pool", pa.string()),
+        ("pool_sha256", pa.string()),
+    ]
+)
+
+
+def file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def env_name(domain: Domain) -> str:
+    return f"pifuzz-{domain.name}"
+
+
+def register_training_env(domain: Domain, seed: int) -> str:
+    """Register the domain's training env (with a ``BugStartWrapper``) with RLlib; returns its name."""
+    from ray.tune.registry import register_env
+
+    made = itertools.count()  # numbers the sub-envs a runner process makes, in order
+
+    def creator(ctx) -> guided.BugStartWrapper:
+        return guided.make_training_env(domain, seed, getattr(ctx, "worker_index", 0), next(made))
+
+    register_env(env_name(domain), creator)
+    return env_name(domain)
+
+
+def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
+    """The RLlib AlgorithmConfig of ``run.train``: explicit resources, our callbacks, the run's seed.
+
+    ``callbacks``: a subclass of ``GuidedAlgorithmCallbacks`` to use instead of it.
+    """
+    from ray.rllib.algorithms.dqn import DQNConfig
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    t = run.train
+    config = (PPOConfig() if t.algorithm == "PPO" else DQNConfig()).environment(env)
+    # Explicit runners: PPO's default of 2 runners (3 CPUs) stays pending on a 2-CPU machine.
+    config = config.env_runners(num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner)
+    config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)
+    try:
+        config = config.training(**t.hyperparameters).rl_module(model_config=dict(t.model))
+    except (TypeError, ValueError) as e:
+        raise PifuzzError(f"train.hyperparameters / train.model: {' '.join(str(e).split())}") from None
+    return config
+
+
+class GuidedAlgorithmCallbacks(guided.GuidedCallbacks):
+    """``GuidedCallbacks`` plus the driver side: recreated runners get the last broadcast again."""
+
+    def on_env_runners_recreated(self, *, algorithm, env_runner_group, env_runner_indices, is_evaluation, **kwargs):
+        last = getattr(algorithm, "_pifuzz_broadcast", None)
+        if last is not None and not is_evaluation:
+            guided.broadcast_starts(algorithm, *last, remote_ids=list(env_runner_indices))
+
+
+def _metric(result: dict, key: str, default: float) -> float:
+    runners = result.get("env_runners", {})
+    value = runners.get(key, result.get(key, default))
+    return default if value is None else float(value)
+
+
+@dataclasses.dataclass
+class InFlight:
+    test: int
+    iteration: int
+    env_steps: int
+    pending: PendingTest
+
+
+class GuidedTraining:
+    """One run of Algorithm 1 (``mode="guided"``) or of ordinary training with the same tests (``"standard"``)."""
+
+    def __init__(self, run: RunConfig, mode: str, out: str | Path, pool_path: str | Path | None,
+                 resume: bool = False, callbacks: type | None = None):
+        """``pool_path``: D (None when resuming: the checkpoint names it); ``callbacks``: see ``algorithm_config``."""
+        if mode not in MODES:
+            raise PifuzzError(f"mode must be one of {MODES}, got {mode!r}")
+        if run.train is None:
+            raise PifuzzError("the config has no train section")
+        self.run, self.mode, self.out = run, mode, Path(out)
+        self.domain = run.domain.build()
+        self.t = run.train
+        self.iteration, self.tests = 0, 0
+        self.env_steps = 0
+        self.window: deque[float] = deque(maxlen=self.t.window)
+        self.in_flight: list[InFlight] = []
+        self.train_rows: list[dict[str, Any]] = []
+        self.records: list[TestRecord] = []
+        self.last_bugs: int | None = None
+
+        ckpt = latest_checkpoint(self.out) if resume else None
+        if resume and ckpt is None:
+            raise PifuzzError(f"{self.out}: no checkpoint to resume from")
+        state = read_state(ckpt) if ckpt else None
+        if state is not None:
+            self._check_resumable(state, pool_path)
+            pool_path = state["pool"]
+        self.pool_path = Path(pool_path)
+        self.pool: Pool = read_pool(self.pool_path, expect=self.domain)
+        self.pool_sha256 = file_digest(self.pool_path)
+        if state is not None and state["pool_sha256"] != self.pool_sha256:
+            raise PifuzzError(f"{self.pool_path}: the pool changed since the checkpoint {ckpt} was written")
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.out / "config.yaml", to_yaml(run))
+        self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
+        self.algo = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks).build_algo()
+        self.oracle = Oracle(self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus,
+                             resources=run.oracle.resources)
+        self.settings = run.oracle.settings(run.seed)
+        from tensorboardX import SummaryWriter
+
+        self.tb = SummaryWriter(str(self.out / "tb"))
+        if ckpt is not None:
+            self._restore(ckpt, state)
+        self._broadcast()
+
+    # -- Algorithm 1 ---------------------------------------------------------
+
+    def iterate(self) -> dict[str, Any]:
+        """One training iteration with Algorithm 1's bookkeeping; returns its train-log row."""
+        start = time.perf_counter()
+        result = self.algo.train()
+        self.iteration += 1
+        self.env_steps = int(_metric(result, "num_env_steps_sampled_lifetime", self.env_steps))
+        returns, bug_starts = guided.collect_runner_stats(self.algo)
+        self.window.extend(returns)
+        submitted = -1
+        if self.iteration % self.t.test_every == 0:
+            submitted = self._submit_test()
+        checkpoint_due = self.iteration % self.t.checkpoint_every == 0 or self.iteration == self.t.iterations
+        collected = self._collect(wait=checkpoint_due)  # a checkpoint holds no test in flight
+        p = self._broadcast()
+        unique, total = ray.get(self.store.counts.remote())
+        row = {
+            "iteration": self.iteration, "env_steps": self.env_steps,
+            "episode_return_mean": _metric(result, "episode_return_mean", math.nan),
+            "ordinary_return_mean": float(np.mean(self.window)) if self.window else math.nan,
+            "returns": returns, "window": list(self.window), "p_star": p, "bug_starts": bug_starts,
+            "c_unique": unique, "c_total": total, "test_submitted": submitted, "tests_collected": collected,
+            "tests_in_flight": len(self.in_flight), "seconds": time.perf_counter() - start,
+        }
+        self.train_rows.append(row)
+        write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        for key in ("episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts", "c_unique", "c_total"):
+            self.tb.add_scalar(f"pifuzz/{key}", row[key], self.iteration)
+        if checkpoint_due:
+            self.checkpoint()
+        return row
+
+    def train(self, progress=None) -> None:
+        """Iterate up to L iterations (checkpointing every ``checkpoint_every`` and at the end)."""
+        while self.iteration < self.t.iterations:
+            row = self.iterate()
+            if progress is not None:
+                progress(row, self)
+
+    def p_star(self) -> float:
+        """p* from the current window (0 in standard mode)."""
+        return p_star(list(self.window), self.t.alpha) if self.mode == "guided" else 0.0
+
+    def _submit_test(self) -> int:
+        from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
+
+        pending = self.oracle.submit(snapshot_from_algorithm(self.algo), self.settings,
+                                     self.run.oracle.reset_episodes, name=f"iteration {self.iteration}")
+        self.in_flight.append(InFlight(self.tests, self.iteration, self.env_steps, pending))
+        self.tests += 1
+        return self.tests - 1
+
+    def _collect(self, wait: bool) -> list[int]:
+        """Fold finished tests into C and the test log, in submission order; ``wait``: all of them."""
+        done = []
+        while self.in_flight and (wait or self.in_flight[0].pending.ready()):
+            job = self.in_flight.pop(0)
+            result = job.pending.result()
+            bugs = result.bugs
+            if bugs:
+                ray.get(self.store.add.remote([self.pool.s_relaxed[i] for i in bugs], bugs, job.test))
+            record = TestRecord.of(job.test, job.iteration, job.env_steps, result)
+            self.records.append(record)
+            write_log(self.out / "test-log.parquet", self.domain, self.records)
+            write_parquet(self.out / "bugs.parquet", ray.get(self.store.table.remote()))
+            self.tb.add_scalar("pifuzz/test_bugs", record.bugs, job.iteration)
+            self.last_bugs = record.bugs
+            done.append(job.test)
+        return done
+
+    def _broadcast(self) -> float:
+        """Send p* and a batch of C's states (multiplicity-weighted) to every env runner."""
+        p = self.p_star()
+        unique, _ = ray.get(self.store.counts.remote())
+        starts = []
+        if self.mode == "guided" and unique > 0:
+            seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
+            starts = ray.get(self.store.sample.remote(self.t.starts_batch, seed))
+        self.algo._pifuzz_broadcast = (starts, p)  # for on_env_runners_recreated
+        guided.broadcast_starts(self.algo, starts, p)
+        return p
+
+    # -- checkpoints -----------------------------------------------------------
+
+    def checkpoint(self) -> Path:
+        """Write ``checkpoints/iteration_NNNNNN`` atomically (after the tests in flight are collected)."""
+        if self.in_flight:
+            raise RuntimeError("collect the tests in flight before a checkpoint")
+        final = self.out / "checkpoints" / f"iteration_{self.iteration:06d}"
+        tmp = final.with_name(f".{final.name}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        self.algo.save_to_path(str((tmp / "algorithm").resolve()))
+        write_parquet(tmp / "bugs.parquet", ray.get(self.store.table.remote()))
+        write_log(tmp / "test-log.parquet", self.domain, self.records)
+        write_table(tmp / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        state = {"iteration": self.iteration, "tests": self.tests, "window": list(self.window), "mode": self.mode,
+                 "seed": self.run.seed, "pool": str(self.pool_path.resolve()), "pool_sha256": self.pool_sha256}
+        write_table(tmp / "state.parquet", [state], STATE_SCHEMA, STATE_KIND, self.domain)
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        return final
+
+    def _check_resumable(self, state: dict[str, Any], pool_path) -> None:
+        if state["mode"] != self.mode or state["seed"] != self.run.seed:
+            raise PifuzzError(f"{self.out}: the checkpoint is of a {state['mode']} run with seed {state['seed']}, "
+                              f"not {self.mode} with seed {self.run.seed}")
+        if pool_path is not None and Path(pool_path).resolve() != Path(state["pool"]):
+            raise PifuzzError(f"{self.out}: the checkpoint was trained on the pool {state['pool']}, not {pool_path}")
+
+    def _restore(self, ckpt: Path, state: dict[str, Any]) -> None:
+        self.algo.restore_from_path(str((ckpt / "algorithm").resolve()))
+        c = BugMultiset.load(ckpt / "bugs.parquet", self.domain)
+        ray.get(self.store.replace.remote(c.to_table()))
+        self.records = read_log(ckpt / "test-log.parquet", self.domain)
+        self.train_rows = read_table(ckpt / "train-log.parquet", TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        self.iteration, self.tests = state["iteration"], state["tests"]
+        self.window.extend(state["window"])
+        self.env_steps = self.train_rows[-1]["env_steps"] if self.train_rows else 0
+        # The live files may hold rows written after this checkpoint: the resumed run redoes them.
+        write_log(self.out / "test-log.parquet", self.domain, self.records)
+        write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        write_parquet(self.out / "bugs.parquet", c.to_table())
+
+    def stop(self) -> None:
+        """Free the algorithm, the oracle workers and the bug store."""
+        self.tb.close()
+        self.algo.stop()
+        self.oracle.shutdown()
+        ray.kill(self.store)
+
+
+# -- files ---------------------------------------------------------------------
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    from pifuzz_rllib.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text)
+
+
+def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, domain: Domain) -> None:
+    meta = header(kind, SCHEMA_VERSION, domain)
+    write_parquet(path, pa.Table.from_pylist(rows, schema=schema.with_metadata(meta)))
+
+
+def read_table(path: Path, schema: pa.Schema, kind: str, domain: Domain) -> list[dict]:
+    check_domain(path, read_header(path, kind, SCHEMA_VERSION), domain)
+    return read_parquet(path, schema).to_pylist()
+
+
+def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
+    """The rows of a run's ``train-log.parquet``."""
+    return read_table(Path(path), TRAIN_SCHEMA, TRAIN_KIND, domain)
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    """The newest complete checkpoint of the run folder ``out`` (partial ones are dot-named)."""
+    found = sorted((out / "checkpoints").glob("iteration_*"))
+    return found[-1] if found else None
+
+
+def read_state(ckpt: Path) -> dict[str, Any]:
+    path = ckpt / "state.parquet"
+    meta = read_header(path, STATE_KIND, SCHEMA_VERSION)
+    rows = read_parquet(path, STATE_SCHEMA).to_pylist()
+    if len(rows) != 1:
+        raise PifuzzError(f"{path}: a run state holds one row, found {len(rows)}")
+    return {**rows[0], "domain": meta.get("domain")}

@@ -1,0 +1,31 @@
+"""A callback for the guided-training tests: checks every bug-state start against a fresh restore."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pifuzz_rllib.guided import BUG_START
+from pifuzz_rllib.multiset import canonical, state_key
+from pifuzz_rllib.training import GuidedAlgorithmCallbacks
+
+
+class StartChecks(GuidedAlgorithmCallbacks):
+    """Records, per bug-state start, the state's key and whether RLlib's first observation is the restored one."""
+
+    def on_episode_start(self, *, episode, env_runner=None, env=None, env_index: int = 0, **kwargs) -> None:
+        super().on_episode_start(episode=episode, env_runner=env_runner, env=env, env_index=env_index, **kwargs)
+        if not hasattr(env_runner, "_start_checks"):
+            env_runner._start_checks = []
+        if not episode.custom_data.get(BUG_START):
+            return
+        wrapper = env.envs[env_index]
+        domain, state = wrapper.get_wrapper_attr("domain"), wrapper.get_wrapper_attr("start_state")
+        expected = domain.restore(domain.make_env(), state)  # a fresh env: nothing shared with the runner's
+        first = np.asarray(episode.get_observations(0))
+        env_runner._start_checks.append((state_key(canonical(domain, [state])[0]), bool(np.array_equal(first, expected))))
+
+
+def start_checks(algo) -> list[tuple[str, bool]]:
+    """(state key, first observation matched) of every bug-state start so far, over all runners."""
+    parts = algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_start_checks", []), local_env_runner=True)
+    return [c for p in parts for c in p]

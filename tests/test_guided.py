@@ -1,0 +1,136 @@
+"""Testing-guided training on RLlib (Algorithm 1), in short runs on dynamic-obstacles."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+import ray
+
+import start_checks
+from pifuzz_rllib.config import load_config
+from pifuzz_rllib.fuzzer import fuzz
+from pifuzz_rllib.multiset import BugMultiset, canonical, state_key
+from pifuzz_rllib.pool import write_pool
+from pifuzz_rllib.pstar import p_star
+from pifuzz_rllib.results import read_log
+from pifuzz_rllib.training import GuidedTraining, latest_checkpoint, read_train_log
+
+CONFIG = "configs/dynamic-obstacles.yaml"
+SMALL = {  # a few seconds per iteration on 2 CPUs
+    "train.iterations": 4, "train.test_frequency": 0.5, "train.checkpoint_every": 2, "train.alpha": 1.0,
+    "train.envs_per_env_runner": 2, "train.hyperparameters.train_batch_size_per_learner": 256,
+    "train.hyperparameters.minibatch_size": 64, "train.hyperparameters.num_epochs": 1,
+    "oracle.runs": 2, "oracle.reset_episodes": 2, "oracle.workers": 1, "fuzz.pairs": 30,
+}
+
+
+@pytest.fixture(scope="module")
+def pool_path(tmp_path_factory, ray_session):
+    ray.cloudpickle.register_pickle_by_value(start_checks)
+    config = load_config(CONFIG, **SMALL)
+    path = tmp_path_factory.mktemp("pool") / "pool.parquet"
+    write_pool(path, fuzz(config.domain.build(), config.fuzz, seed=0))
+    return path
+
+
+def training(tmp_path, pool_path, mode, resume=False, **overrides):
+    config = load_config(CONFIG, **{**SMALL, **overrides})
+    return GuidedTraining(config, mode, tmp_path / "run", None if resume else pool_path, resume=resume,
+                          callbacks=start_checks.StartChecks)
+
+
+def prefill(run, n=10):
+    """Put the first ``n`` relaxed states of D into C, so injection can start at once."""
+    states = run.pool.s_relaxed[:n]
+    ray.get(run.store.add.remote(states, list(range(n)), -1))
+    return {state_key(r) for r in canonical(run.domain, states)}
+
+
+def test_guided_run_starts_episodes_at_the_sampled_bug_states(tmp_path, pool_path):
+    run = training(tmp_path, pool_path, "guided", **{"train.iterations": 3})
+    try:
+        in_c = prefill(run)
+        run.train()
+        checks = start_checks.start_checks(run.algo)
+    finally:
+        run.stop()
+    rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    assert sum(r["bug_starts"] for r in rows) == len(checks) > 0
+    assert all(matched for _, matched in checks)  # (a) RLlib's first observation is the restored state's
+    assert {key for key, _ in checks} <= in_c  # every start is a state of C
+
+
+def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path):
+    run = training(tmp_path, pool_path, "guided", **{"train.window": 5})
+    try:
+        run.train()
+    finally:
+        run.stop()
+    rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    assert len(rows) == 4
+    seen: list[float] = []
+    for row in rows:  # (b)
+        seen += row["returns"]
+        assert row["window"] == seen[-5:]
+        assert row["p_star"] == p_star(row["window"], alpha=1.0)
+    assert any(r["p_star"] > 0 for r in rows)
+
+
+def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path):
+    run = training(tmp_path, pool_path, "standard")
+    try:
+        prefill(run)
+        run.train()
+        checks = start_checks.start_checks(run.algo)
+    finally:
+        run.stop()
+    rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    assert checks == [] and all(r["bug_starts"] == 0 and r["p_star"] == 0.0 for r in rows)  # (c)
+    assert all(r["c_unique"] >= 10 for r in rows)  # C was there to draw from
+    assert [r.iteration for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain)] == [2, 4]
+
+
+def test_resume_keeps_c_and_the_test_log_exactly(tmp_path, pool_path):
+    run = training(tmp_path, pool_path, "guided", **{"train.iterations": 3, "train.test_frequency": 0.34})
+    try:
+        prefill(run)
+        run.train()  # tests after iterations 1, 2, 3; checkpoints at 2 and 3
+    finally:
+        run.stop()
+    out = tmp_path / "run"
+    shutil.rmtree(out / "checkpoints" / "iteration_000003")  # as if the run died after iteration 3
+    ckpt = latest_checkpoint(out)
+    assert ckpt.name == "iteration_000002"
+    assert len(read_log(out / "test-log.parquet", run.domain)) == 3  # the live log is ahead of the checkpoint
+    saved_c = BugMultiset.load(ckpt / "bugs.parquet", run.domain).to_table()
+    saved_log = read_log(ckpt / "test-log.parquet", run.domain)
+
+    resumed = training(tmp_path, pool_path, "guided", resume=True,
+                       **{"train.iterations": 4, "train.test_frequency": 0.25})
+    try:
+        assert resumed.iteration == 2
+        assert ray.get(resumed.store.table.remote()).equals(saved_c)  # (d)
+        assert resumed.records == saved_log == read_log(out / "test-log.parquet", run.domain)
+        resumed.train()
+    finally:
+        resumed.stop()
+    log = read_log(out / "test-log.parquet", run.domain)
+    assert log[: len(saved_log)] == saved_log
+    assert [r.test for r in log] == list(range(len(log))) and [r.iteration for r in log] == [1, 2, 3, 4]
+    assert [r["iteration"] for r in read_train_log(out / "train-log.parquet", run.domain)] == [1, 2, 3, 4]
+    assert BugMultiset.load(out / "bugs.parquet", run.domain).total >= BugMultiset.from_table(run.domain, saved_c).total
+
+
+def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
+    slow_test = {"oracle.runs": 5, "oracle.early_exit": False, "oracle.reset_episodes": 40, "oracle.batch": 2,
+                 "train.iterations": 6, "train.test_frequency": 0.17, "train.checkpoint_every": 6}
+    run = training(tmp_path, pool_path, "standard", **slow_test)
+    try:
+        run.train()
+    finally:
+        run.stop()
+    rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    first = next(r["iteration"] for r in rows if 0 in r["tests_collected"])
+    assert rows[0]["test_submitted"] == 0 and first > 1  # (e) iterations 2.. ran while test 0 was in flight
+    assert all(r["tests_in_flight"] >= 1 for r in rows[: first - 1])
