@@ -17,8 +17,8 @@ oracle:
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 train:
   algorithm: PPO
-  iterations: 50       # L
-  test_frequency: 0.1  # f: a test every L·f = 5 iterations (paper: 0.02 over longer runs)
+  iterations: 100      # L: 400k env steps
+  test_frequency: 0.05 # f: a test every L·f = 5 iterations (paper: 0.02 over longer runs)
   alpha: 0.5           # α (paper)
   window: 100          # k: returns of the last k ordinary-start episodes
   starts_batch: 256

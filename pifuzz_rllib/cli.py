@@ -19,11 +19,28 @@ EXIT_BAD_INPUT = 2
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
-def _fuzz(args: argparse.Namespace) -> None:
+def _fuzz_pool(config, policy, address: str | None, quiet: bool):
+    """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``)."""
     from tqdm import tqdm
 
-    from pifuzz_rllib.config import load_config
     from pifuzz_rllib.fuzzer import fuzz
+
+    domain = config.domain.build()
+    with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=quiet) as bar:
+        def progress(n: int) -> None:
+            bar.update(n - bar.n)
+
+        if config.fuzz.workers == 1 and not address:
+            return fuzz(domain, config.fuzz, config.seed, policy, progress)
+        from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+        from pifuzz_rllib.ray_session import start_ray
+
+        start_ray(address)
+        return fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress)
+
+
+def _fuzz(args: argparse.Namespace) -> None:
+    from pifuzz_rllib.config import load_config
     from pifuzz_rllib.policies import load_callable
     from pifuzz_rllib.pool import write_pool
 
@@ -35,18 +52,7 @@ def _fuzz(args: argparse.Namespace) -> None:
         raise PifuzzError(f"{args.out}: output folder does not exist")
     domain = config.domain.build()
     start = time.perf_counter()
-    with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=args.quiet) as bar:
-        def progress(n: int) -> None:
-            bar.update(n - bar.n)
-
-        if config.fuzz.workers == 1 and not args.address:
-            pool = fuzz(domain, config.fuzz, config.seed, policy, progress)
-        else:
-            from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-            from pifuzz_rllib.ray_session import start_ray
-
-            start_ray(args.address)
-            pool = fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress)
+    pool = _fuzz_pool(config, policy, args.address, args.quiet)
     pool.fuzz["policy"] = args.policy
     write_pool(args.out, pool)
     c = pool.fuzz["counters"]
@@ -120,7 +126,7 @@ def _test(args: argparse.Namespace) -> None:
     )
 
 
-def _train_pool(config, out: Path, given: str | None, address: str | None) -> Path:
+def _train_pool(config, out: Path, given: str | None, address: str | None, quiet: bool) -> Path:
     """The pool D of a run: ``--pool``, else ``train.pool``, else one fuzzed into ``out/pool.parquet``."""
     from pifuzz_rllib.pool import write_pool
 
@@ -130,11 +136,8 @@ def _train_pool(config, out: Path, given: str | None, address: str | None) -> Pa
     path = out / "pool.parquet"
     if path.exists():  # fuzzed by an earlier start of this run
         return path
-    from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-
     print(f"no pool given: fuzzing {config.fuzz.pairs} pairs for {config.domain.name} into {path}", file=sys.stderr)
-    pool = fuzz_on_workers(config.domain.build(), config.fuzz, config.seed, config.fuzz.workers)
-    write_pool(path, pool)
+    write_pool(path, _fuzz_pool(config, None, address, quiet))
     return path
 
 
@@ -155,7 +158,7 @@ def _train(args: argparse.Namespace) -> None:
         raise PifuzzError(f"{out}: holds a run already; pass --resume to continue it, or choose another --out")
     start_ray(args.address)
     out.mkdir(parents=True, exist_ok=True)
-    pool = None if args.resume else _train_pool(config, out, args.pool, args.address)
+    pool = None if args.resume else _train_pool(config, out, args.pool, args.address, args.quiet)
     run = GuidedTraining(config, args.mode, out, pool, resume=args.resume)
     t = config.train
     try:
@@ -174,6 +177,34 @@ def _train(args: argparse.Namespace) -> None:
     tail = f", last test: {last.bugs} bugs, expected reward {last.expected_reward:.2f}" if last else ""
     print(f"{run.iteration} iterations, {run.env_steps} env steps, {len(run.records)} tests, "
           f"|C| {run.train_rows[-1]['c_unique']} distinct / {run.train_rows[-1]['c_total']} total{tail} -> {out}")
+
+
+def _sweep(args: argparse.Namespace) -> None:
+    from pifuzz_rllib.config import load_config
+    from pifuzz_rllib.ray_session import start_ray
+    from pifuzz_rllib.sweep import sweep, trial_dir
+
+    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency,
+             "train.env_runners": args.env_runners}
+    config = load_config(args.config, **{k: v for k, v in given.items() if v is not None})
+    if config.train is None:
+        raise PifuzzError(f"{args.config}: no train section")
+    out = Path(args.out)
+    taken = [trial_dir(out, m, s) for m in args.modes for s in args.seeds if trial_dir(out, m, s).exists()]
+    if taken:
+        raise PifuzzError(f"{taken[0]}: exists already; choose another --out")
+    start_ray(args.address)
+    out.mkdir(parents=True, exist_ok=True)
+    pool = _train_pool(config, out, args.pool, args.address, quiet=False).resolve()
+    grid = sweep(config, args.modes, args.seeds, pool, out, workers=args.workers)
+    failed = [r for r in grid if r.error is not None]
+    for r in grid:
+        m = r.metrics or {}
+        print(f"{r.config['mode']:8} seed {r.config['seed']}: {m.get('iteration', 0)} iterations, "
+              f"return {m.get('ordinary_return_mean', float('nan')):.2f}, |C| {m.get('c_unique', 0)}"
+              f"{' FAILED: ' + str(r.error).splitlines()[0] if r.error else ''}")
+    if failed:
+        raise PifuzzError(f"{len(failed)} of {len(grid)} trials failed; their folders are under {out}")
 
 
 def _pool_info(args: argparse.Namespace) -> None:
@@ -234,6 +265,19 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(run=_train)
+
+    w = sub.add_parser("sweep", help="a Ray Tune sweep of pifuzz train runs: modes x seeds")
+    w.add_argument("--config", required=True, help="run config with a train section")
+    w.add_argument("--modes", nargs="+", choices=["guided", "standard"], default=["guided", "standard"])
+    w.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4], help="one trial per mode and seed")
+    w.add_argument("--iterations", type=int, help="L (train.iterations)")
+    w.add_argument("--test-frequency", type=float, help="f (train.test_frequency)")
+    w.add_argument("--env-runners", type=int, help="env runners per trial (train.env_runners)")
+    w.add_argument("--workers", type=int, default=1, help="oracle workers per trial")
+    w.add_argument("--pool", help="pair pool D shared by all trials (default: as for pifuzz train)")
+    w.add_argument("--out", required=True, help="sweep folder (shared storage on a cluster): one run folder per trial")
+    w.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
+    w.set_defaults(run=_sweep)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
     info = pool.add_parser("info", help="print a pool's domain, pair count and schema version")

@@ -96,6 +96,17 @@ class TrainConfig(_Strict):
     hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")
     pool: str | None = Field(None, description="pair pool D (Parquet); none: fuzz one before training")
 
+    @pydantic.field_validator("model")
+    @classmethod
+    def _model_fields(cls, model: dict[str, Any]) -> dict[str, Any]:
+        from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+
+        known = {f.name for f in dataclasses.fields(DefaultModelConfig)}
+        unknown = sorted(set(model) - known)
+        if unknown:
+            raise ValueError(f"unknown RLlib model option(s) {unknown}; see DefaultModelConfig")
+        return model
+
     @property
     def test_every(self) -> int:
         """L·f rounded, at least 1: the iterations between two tests."""

@@ -81,9 +81,15 @@ class GuidedCallbacks(RLlibCallback):
         if episode.custom_data.get(BUG_START):
             runner_stats(env_runner)["bug_starts"] += 1
 
-    def on_episode_end(self, *, episode, env_runner=None, **kwargs) -> None:
+    def on_episode_end(self, *, episode, env_runner=None, prev_episode_chunks=(), **kwargs) -> None:
         if not episode.custom_data.get(BUG_START):
-            runner_stats(env_runner)["returns"].append(float(episode.get_return()))
+            runner_stats(env_runner)["returns"].append(episode_return(episode, prev_episode_chunks or ()))
+
+
+def episode_return(episode, prev_episode_chunks) -> float:
+    """The whole episode's return: RLlib cuts episodes at sample() boundaries, and a chunk's
+    ``get_return`` counts only its own rewards."""
+    return float(episode.get_return() + sum(c.get_return() for c in prev_episode_chunks))
 
 
 def runner_stats(env_runner) -> dict[str, Any]:

@@ -193,8 +193,9 @@ class GuidedTraining:
 
         self.out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(self.out / "config.yaml", to_yaml(run))
+        algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
         self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
-        self.algo = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks).build_algo()
+        self.algo = algo_config.build_algo()
         self.oracle = Oracle(self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus,
                              resources=run.oracle.resources)
         self.settings = run.oracle.settings(run.seed)

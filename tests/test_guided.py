@@ -91,6 +91,20 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
     assert [r.iteration for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain)] == [2, 4]
 
 
+def test_the_seed_decides_the_run(tmp_path, pool_path):
+    logs = []
+    for name in ("a", "b"):
+        run = training(tmp_path / name, pool_path, "guided", **{"train.iterations": 2})
+        try:
+            prefill(run)
+            run.train()
+        finally:
+            run.stop()
+        rows = read_train_log(tmp_path / name / "run" / "train-log.parquet", run.domain)
+        logs.append([(r["returns"], r["bug_starts"], r["p_star"]) for r in rows])
+    assert logs[0] == logs[1] and logs[0][1][1] > 0  # the same returns and bug starts, injection included
+
+
 def test_resume_keeps_c_and_the_test_log_exactly(tmp_path, pool_path):
     run = training(tmp_path, pool_path, "guided", **{"train.iterations": 3, "train.test_frequency": 0.34})
     try:
@@ -123,14 +137,28 @@ def test_resume_keeps_c_and_the_test_log_exactly(tmp_path, pool_path):
 
 
 def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
-    slow_test = {"oracle.runs": 5, "oracle.early_exit": False, "oracle.reset_episodes": 40, "oracle.batch": 2,
-                 "train.iterations": 6, "train.test_frequency": 0.17, "train.checkpoint_every": 6}
+    slow_test = {"oracle.runs": 3, "oracle.early_exit": False, "oracle.reset_episodes": 5, "oracle.batch": 2,
+                 "train.iterations": 5, "train.test_frequency": 0.4, "train.checkpoint_every": 5}
     run = training(tmp_path, pool_path, "standard", **slow_test)
     try:
         run.train()
     finally:
         run.stop()
     rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    assert [r["test_submitted"] for r in rows] == [-1, 0, -1, 1, -1]
     first = next(r["iteration"] for r in rows if 0 in r["tests_collected"])
-    assert rows[0]["test_submitted"] == 0 and first > 1  # (e) iterations 2.. ran while test 0 was in flight
-    assert all(r["tests_in_flight"] >= 1 for r in rows[: first - 1])
+    assert first > 2  # (e) iterations 3.. ran while test 0 was in flight
+    assert all(r["tests_in_flight"] >= 1 for r in rows[1: first - 1])
+
+
+def test_a_tune_sweep_runs_one_trial_per_mode_and_seed(tmp_path, pool_path):
+    from pifuzz_rllib.sweep import sweep, trial_dir
+
+    config = load_config(CONFIG, **{**SMALL, "train.iterations": 2, "train.env_runners": 0})
+    grid = sweep(config, ["guided", "standard"], [3], pool_path, tmp_path, workers=1)
+    assert [r.error for r in grid] == [None, None]
+    assert sorted((r.config["mode"], r.metrics["iteration"]) for r in grid) == [("guided", 2), ("standard", 2)]
+    for mode in ("guided", "standard"):
+        out = trial_dir(tmp_path, mode, 3)
+        assert [r["iteration"] for r in read_train_log(out / "train-log.parquet", config.domain.build())] == [1, 2]
+        assert "seed: 3" in (out / "config.yaml").read_text()

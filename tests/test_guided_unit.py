@@ -1,0 +1,85 @@
+"""The guided-training glue without Ray: the wrapper's start choice and the callbacks' bookkeeping."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+from pifuzz_rllib import domains
+from pifuzz_rllib.guided import BUG_START, GuidedCallbacks, make_training_env, runner_stats
+
+
+def test_an_episode_cut_by_sample_counts_its_whole_return():
+    first = SingleAgentEpisode()
+    first.add_env_reset(observation=np.zeros(2))
+    for r in (1.0, 2.0):
+        first.add_env_step(observation=np.zeros(2), action=0, reward=r)
+    second = first.cut()  # RLlib continues an episode in a new chunk at every sample() boundary
+    second.add_env_step(observation=np.zeros(2), action=0, reward=4.0, terminated=True)
+    runner = types.SimpleNamespace()
+    GuidedCallbacks().on_episode_end(episode=second, env_runner=runner, prev_episode_chunks=[first])
+    assert runner_stats(runner)["returns"] == [7.0]
+
+
+def test_bug_starts_are_counted_at_the_start_and_their_returns_are_left_out():
+    episode = SingleAgentEpisode()
+    episode.custom_data[BUG_START] = True
+    episode.add_env_reset(observation=np.zeros(2))
+    episode.add_env_step(observation=np.zeros(2), action=0, reward=1.0, terminated=True)
+    runner, callbacks = types.SimpleNamespace(), GuidedCallbacks()
+    callbacks.on_episode_start(episode=episode, env_runner=runner)
+    callbacks.on_episode_end(episode=episode, env_runner=runner, prev_episode_chunks=[])
+    assert runner_stats(runner) == {"returns": [], "bug_starts": 1}
+
+
+@pytest.fixture
+def wrapper():
+    domain = domains.get("goto-object")
+    env = make_training_env(domain, seed=0, worker_index=1, env_number=0)
+    env.reset(seed=5)
+    return domain, env
+
+
+def test_the_wrapper_restores_the_armed_state(wrapper):
+    domain, env = wrapper
+    env.step(2)
+    state = domain.snapshot(env.env)
+    expected = domain.restore(domain.make_env(), state)
+    env.set_starts([state], p_star=1.0)
+    assert env.toss()
+    obs, info = env.reset()
+    assert info == {BUG_START: True} and np.array_equal(obs, expected) and env.start_state is state
+
+
+def test_the_coin_comes_up_with_probability_p_star(wrapper):
+    domain, env = wrapper
+    env.set_starts([domain.snapshot(env.env)], p_star=0.3)
+    heads = sum(env.toss() for _ in range(20_000))
+    assert abs(heads / 20_000 - 0.3) < 5 * np.sqrt(0.3 * 0.7 / 20_000)
+
+
+def test_without_states_or_with_p_star_zero_the_env_resets_normally(wrapper):
+    domain, env = wrapper
+    env.set_starts([], p_star=1.0)
+    assert not env.toss()
+    env.set_starts([domain.snapshot(env.env)], p_star=0.0)
+    assert not any(env.toss() for _ in range(1000))
+    _, info = env.reset(seed=5)
+    assert BUG_START not in info and env.start_state is None
+
+
+def test_states_are_drawn_uniformly_from_the_broadcast_batch(wrapper):
+    domain, env = wrapper
+    batch = []
+    for _ in range(3):
+        env.step(0)
+        batch.append(domain.snapshot(env.env))
+    env.set_starts(batch, p_star=1.0)
+    counts = np.zeros(3)
+    for _ in range(9000):
+        env.toss()
+        counts[[i for i, s in enumerate(batch) if s is env._armed][0]] += 1
+    assert np.all(np.abs(counts / 9000 - 1 / 3) < 5 * np.sqrt(2 / 9 / 9000))

@@ -1,0 +1,88 @@
+"""`pifuzz train` and `pifuzz sweep`: bad input gets one line and exit 2, and nothing on disk is lost."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
+from pifuzz_rllib.config import load_config
+from pifuzz_rllib.errors import PifuzzError
+
+CONFIG = Path("configs/dynamic-obstacles.yaml")
+
+
+def write_config(tmp_path, **changes) -> Path:
+    raw = yaml.safe_load(CONFIG.read_text())
+    for dotted, value in changes.items():
+        node = raw
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node[p]
+        if value is None:
+            del node[leaf]
+        else:
+            node[leaf] = value
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def one_line_error(capsys, argv) -> str:
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    return err
+
+
+def test_every_shipped_config_has_a_valid_train_section():
+    for path in sorted(Path("configs").glob("*.yaml")):
+        train = load_config(path).train
+        assert train is not None and train.iterations > 0, path
+    assert load_config("configs/goto-object.yaml").train.algorithm == "DQN"
+    assert load_config("configs/goto-object.yaml").train.alpha == 0.35
+
+
+def test_test_every_is_l_times_f_rounded_and_at_least_one():
+    assert load_config(CONFIG, **{"train.iterations": 1000, "train.test_frequency": 0.02}).train.test_every == 20
+    assert load_config(CONFIG, **{"train.iterations": 10, "train.test_frequency": 0.02}).train.test_every == 1
+
+
+def test_a_config_without_a_train_section_is_refused(capsys, tmp_path):
+    err = one_line_error(capsys, ["train", "--config", str(write_config(tmp_path, train=None)), "--out",
+                                  str(tmp_path / "run")])
+    assert "no train section" in err
+
+
+@pytest.mark.parametrize("key, value, fragment", [
+    ("train.model", {"fcnet_hidden": [8]}, "unknown RLlib model option"),
+    ("train.alpha", 1.5, "train.alpha"),
+    ("train.algorithm", "SAC", "train.algorithm"),
+])
+def test_bad_train_settings_are_named(capsys, tmp_path, key, value, fragment):
+    err = one_line_error(capsys, ["train", "--config", str(write_config(tmp_path, **{key: value})), "--out",
+                                  str(tmp_path / "run")])
+    assert fragment in err
+
+
+def test_resume_without_a_checkpoint_is_refused(ray_session, capsys, tmp_path):
+    err = one_line_error(capsys, ["train", "--config", str(CONFIG), "--resume", "--out", str(tmp_path / "run")])
+    assert "no checkpoint" in err
+
+
+def test_an_unknown_hyperparameter_is_named_before_anything_starts(ray_session, tmp_path):
+    from pifuzz_rllib.training import algorithm_config
+
+    config = load_config(CONFIG, **{"train.hyperparameters.learning_rate": 0.1})
+    with pytest.raises(PifuzzError, match="train.hyperparameters"):
+        algorithm_config(config, "pifuzz-dynamic-obstacles")
+
+
+def test_a_run_folder_with_checkpoints_is_not_overwritten(capsys, tmp_path):
+    ckpt = tmp_path / "run" / "checkpoints" / "iteration_000001"
+    ckpt.mkdir(parents=True)
+    (ckpt / "marker").write_text("kept")
+    err = one_line_error(capsys, ["train", "--config", str(CONFIG), "--out", str(tmp_path / "run")])
+    assert "--resume" in err and (ckpt / "marker").read_text() == "kept"
