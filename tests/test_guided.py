@@ -8,6 +8,7 @@ import pytest
 import ray
 
 import start_checks
+from pifuzz_rllib import guided
 from pifuzz_rllib.config import load_config
 from pifuzz_rllib.fuzzer import fuzz
 from pifuzz_rllib.multiset import BugMultiset, canonical, state_key
@@ -89,6 +90,32 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
     assert checks == [] and all(r["bug_starts"] == 0 and r["p_star"] == 0.0 for r in rows)  # (c)
     assert all(r["c_unique"] >= 10 for r in rows)  # C was there to draw from
     assert [r.iteration for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain)] == [2, 4]
+
+
+def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_path):
+    import os
+    import signal
+
+    def probe(runner):
+        return os.getpid(), [len(e.get_wrapper_attr("starts")) for e in guided.sub_envs(runner)]
+
+    run = training(tmp_path, pool_path, "guided", **{"train.iterations": 10})
+    try:
+        prefill(run)
+        run.iterate()
+        run.iterate()  # p* > 0 and a batch of C's states are now on the runner
+        (pid, sizes), = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
+        assert sizes == [run.t.starts_batch] * 2
+        os.kill(pid, signal.SIGKILL)
+        for _ in range(10):  # RLlib notices the dead runner in train() and recreates it
+            run.algo.train()
+            now = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
+            if now and now[0][0] != pid:
+                break
+    finally:
+        run.stop()
+    (new_pid, sizes), = now
+    assert new_pid != pid and sizes == [run.t.starts_batch] * 2  # re-sent by on_env_runners_recreated
 
 
 def test_the_seed_decides_the_run(tmp_path, pool_path):
