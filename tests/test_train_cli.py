@@ -86,3 +86,21 @@ def test_a_run_folder_with_checkpoints_is_not_overwritten(capsys, tmp_path):
     (ckpt / "marker").write_text("kept")
     err = one_line_error(capsys, ["train", "--config", str(CONFIG), "--out", str(tmp_path / "run")])
     assert "--resume" in err and (ckpt / "marker").read_text() == "kept"
+
+
+def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
+    config = write_config(tmp_path, **{
+        "train.envs_per_env_runner": 2, "oracle.runs": 2, "oracle.reset_episodes": 2, "oracle.workers": 1,
+        "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
+    })
+    pool, out = tmp_path / "pool.parquet", tmp_path / "run"
+    assert main(["fuzz", "--config", str(config), "--pairs", "20", "--out", str(pool), "--quiet"]) == 0
+    argv = ["train", "--config", str(config), "--mode", "guided", "--iterations", "2", "--test-frequency", "0.5",
+            "--pool", str(pool), "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    assert "2 iterations" in capsys.readouterr().out
+    for name in ("config.yaml", "train-log.parquet", "test-log.parquet", "bugs.parquet"):
+        assert (out / name).is_file(), name
+    assert list((out / "tb").glob("events.out.tfevents.*"))
+    assert (out / "checkpoints" / "iteration_000002" / "algorithm").is_dir()
+    assert load_config(out / "config.yaml").train.iterations == 2  # the resolved config, overrides included
