@@ -4,10 +4,12 @@ Runs the two modes of ``pifuzz train`` back to back (``--repeats`` times,
 interleaved, so drift of a shared machine hits both), each for the same
 number of iterations with the same tests. Reports per mode:
 
-- training env steps per second over the iterations' wall time;
+- training env steps per second over the iterations' wall time, without the
+  time the final checkpoint waits for queued tests;
 - bug-state starts (the guided mode's extra restores);
 - the oracle's time, apart: the summed wall time of its tests, which run
-  beside training on their own workers.
+  beside training on their own workers, and the wait for them;
+- the final ordinary-start return (mean of the p* window).
 
     python benchmarks/guided_overhead.py --config configs/lunar-lander.yaml --pool lunar-200.parquet \
         --iterations 20 --test-frequency 0.1
@@ -35,12 +37,13 @@ def run_mode(config, mode: str, pool: str) -> dict:
         finally:
             run.stop()
     rows = run.train_rows
-    train_seconds = sum(r["seconds"] for r in rows)
+    waits = sum(r["test_wait_seconds"] for r in rows)
+    train_seconds = sum(r["seconds"] for r in rows) - waits
     return {
-        "mode": mode, "env_steps": run.env_steps, "train_seconds": train_seconds, "wall": wall,
+        "mode": mode, "env_steps": run.env_steps, "train_seconds": train_seconds, "wall": wall, "waits": waits,
         "steps_per_s": run.env_steps / train_seconds, "bug_starts": sum(r["bug_starts"] for r in rows),
         "tests": len(run.records), "oracle_seconds": sum(r.wall_time for r in run.records),
-        "return": rows[-1]["episode_return_mean"], "c_unique": rows[-1]["c_unique"],
+        "return": rows[-1]["ordinary_return_mean"], "c_unique": rows[-1]["c_unique"],
     }
 
 
@@ -58,10 +61,11 @@ def main() -> None:
     start_ray()
     results = [run_mode(config, mode, args.pool) for _ in range(args.repeats) for mode in ("standard", "guided")]
     print(f"{'mode':9} {'env steps':>9} {'train s':>8} {'steps/s':>8} {'bug starts':>10} {'tests':>5} "
-          f"{'oracle s':>8} {'|C|':>5} {'return':>8}")
+          f"{'oracle s':>8} {'waited s':>8} {'|C|':>5} {'return':>8}")
     for r in results:
         print(f"{r['mode']:9} {r['env_steps']:9d} {r['train_seconds']:8.1f} {r['steps_per_s']:8.0f} "
-              f"{r['bug_starts']:10d} {r['tests']:5d} {r['oracle_seconds']:8.1f} {r['c_unique']:5d} {r['return']:8.2f}")
+              f"{r['bug_starts']:10d} {r['tests']:5d} {r['oracle_seconds']:8.1f} {r['waits']:8.1f} {r['c_unique']:5d} "
+              f"{r['return']:8.2f}")
     rate = {m: sum(r["steps_per_s"] for r in results if r["mode"] == m) / args.repeats for m in ("standard", "guided")}
     print(f"guided / standard env steps per second: {rate['guided'] / rate['standard']:.2f}")
 

@@ -34,5 +34,6 @@ train:
     gamma: 0.99
     lambda_: 0.98
     entropy_coeff: 0.01
+    vf_clip_param: 1000.0   # RLlib's default 10 clips value targets of LunarLander's scale (returns in the hundreds)
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

@@ -6,10 +6,11 @@ One iteration (``GuidedTraining.iterate``):
    of C with probability p* (``guided.BugStartWrapper``), and the learner updates.
 2. Collect the returns of the ordinary-start episodes (the input of p*) and
    the number of bug-state starts (``guided.collect_runner_stats``).
-3. Every L·f iterations, hand the current weights to the oracle (``Oracle.submit``,
-   asynchronous: training goes on while the oracle tests D).
-4. Collect the tests that are done: add their bug states s' to C (a state
-   found again gains multiplicity) and append a record to the test log.
+3. Collect the test started L·f iterations ago (waiting for it if the oracle
+   is behind): add its bug states s' to C (a state found again gains
+   multiplicity) and append a record to the test log.
+4. Every L·f iterations, hand the current weights to the oracle (``Oracle.submit``,
+   asynchronous: training goes on for L·f iterations while the oracle tests D).
 5. p* = α(1 − Δ) over the last k ordinary returns (``pstar.p_star``; always 0
    in ``standard`` mode), and a batch of states pre-sampled from C, are
    broadcast to every env runner (``guided.broadcast_starts``).
@@ -21,7 +22,7 @@ p* came from), ``test-log.parquet`` (one row per test: Fig. 1 and Fig. 2),
 
 A checkpoint (``checkpoints/iteration_NNNNNN/``) holds the Algorithm
 (``algo.save_to_path``) and the run's own state: C, the p* window, both logs
-and the pool's path and digest. Tests still in flight are waited for before a
+and the pool's path and digest. The test in flight is collected before a
 checkpoint is written, so a resumed run neither loses nor repeats a bug or a
 test record.
 """
@@ -73,6 +74,7 @@ TRAIN_SCHEMA = pa.schema(
         ("tests_collected", pa.list_(pa.int64())),  # tests whose result came back after this iteration
         ("tests_in_flight", pa.int64()),
         ("seconds", pa.float64()),  # wall time of the iteration, testing bookkeeping included
+        ("test_wait_seconds", pa.float64()),  # of which collecting tests (waiting for the oracle, if it is behind)
     ]
 )
 
@@ -216,11 +218,15 @@ class GuidedTraining:
         self.env_steps = int(_metric(result, "num_env_steps_sampled_lifetime", self.env_steps))
         returns, bug_starts = guided.collect_runner_stats(self.algo)
         self.window.extend(returns)
-        submitted = -1
-        if self.iteration % self.t.test_every == 0:
-            submitted = self._submit_test()
         checkpoint_due = self.iteration % self.t.checkpoint_every == 0 or self.iteration == self.t.iterations
-        collected = self._collect(wait=checkpoint_due)  # a checkpoint holds no test in flight
+        waited = time.perf_counter()
+        # A test's result is folded in L·f iterations after it started (or before a checkpoint), never
+        # "when ready": the run then depends on its seed only, not on the oracle's speed.
+        collected = self._collect(started_by=self.iteration - self.t.test_every)
+        submitted = self._submit_test() if self.iteration % self.t.test_every == 0 else -1
+        if checkpoint_due:  # a checkpoint holds no test in flight
+            collected += self._collect(started_by=self.iteration)
+        waited = time.perf_counter() - waited
         p = self._broadcast()
         unique, total = ray.get(self.store.counts.remote())
         row = {
@@ -230,6 +236,7 @@ class GuidedTraining:
             "returns": returns, "window": list(self.window), "p_star": p, "bug_starts": bug_starts,
             "c_unique": unique, "c_total": total, "test_submitted": submitted, "tests_collected": collected,
             "tests_in_flight": len(self.in_flight), "seconds": time.perf_counter() - start,
+            "test_wait_seconds": waited,
         }
         self.train_rows.append(row)
         write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
@@ -259,10 +266,10 @@ class GuidedTraining:
         self.tests += 1
         return self.tests - 1
 
-    def _collect(self, wait: bool) -> list[int]:
-        """Fold finished tests into C and the test log, in submission order; ``wait``: all of them."""
+    def _collect(self, started_by: int) -> list[int]:
+        """Fold the tests started after iteration ``started_by`` or earlier into C and the test log (waits for them)."""
         done = []
-        while self.in_flight and (wait or self.in_flight[0].pending.ready()):
+        while self.in_flight and self.in_flight[0].iteration <= started_by:
             job = self.in_flight.pop(0)
             result = job.pending.result()
             bugs = result.bugs
