@@ -16,6 +16,7 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+# Not measured on this machine yet; a starting point only.
 train:
   algorithm: PPO
   iterations: 250      # L: 1M env steps; rl-zoo trains 5M, out of reach of a laptop

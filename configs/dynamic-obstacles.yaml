@@ -21,7 +21,7 @@ oracle:
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 # Measured here (seed 0, pool of 500 pairs, 2 cores, tests included), 60 iterations = 123k env steps:
 #   standard: ordinary-start return 0.90 (mean of the last 100 training episodes), greedy expected
-#             reward 0.92; 234 s.  guided: 0.89 and 0.92; 263 s.  Both pass 0.8 at iteration 22 (45k steps).
+#             reward 0.92; 235 s.  guided: 0.90 and 0.92; 232 s.  Both pass 0.8 at iteration 22 (45k steps).
 train:
   algorithm: PPO
   iterations: 60       # L

@@ -20,6 +20,8 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+# Measured here: NOT LEARNED YET. Plain RLlib DQN with these settings (no tests) reached a return of
+# only 0.1-0.36 (smoothed) over 100 iterations = 100k env steps, 7 min; it needs tuning or a longer budget.
 train:
   algorithm: DQN       # as in the paper
   iterations: 100      # L

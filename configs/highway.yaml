@@ -19,6 +19,7 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+# Not measured on this machine yet (about 40 ms per env step here); a starting point only.
 train:
   algorithm: PPO
   iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)

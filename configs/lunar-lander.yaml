@@ -15,6 +15,9 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+# Measured here (seed 0, the 200-pair pool, 2 cores, tests included), 100 iterations = 400k env steps:
+#   standard: ordinary-start return 75 (mean of the last 100 training episodes), greedy expected reward
+#             180 (last test).  guided: 112 and 168.  Not solved (200) in this budget; see the README.
 train:
   algorithm: PPO
   iterations: 100      # L: 400k env steps
