@@ -19,6 +19,11 @@ EXIT_BAD_INPUT = 2
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
+def _given(options: dict) -> dict:
+    """The config overrides the user gave: options left unset on the command line are dropped."""
+    return {k: v for k, v in options.items() if v is not None}
+
+
 def _fuzz_pool(config, policy, address: str | None, quiet: bool):
     """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``)."""
     from tqdm import tqdm
@@ -44,9 +49,8 @@ def _fuzz(args: argparse.Namespace) -> None:
     from pifuzz_rllib.policies import load_callable
     from pifuzz_rllib.pool import write_pool
 
-    given = {"fuzz.pairs": args.pairs, "fuzz.workers": args.workers, "seed": args.seed}
-    overrides = {k: v for k, v in given.items() if v is not None}
-    config = load_config(args.config, **overrides)
+    config = load_config(args.config, **_given({"fuzz.pairs": args.pairs, "fuzz.workers": args.workers,
+                                                "seed": args.seed}))
     policy = load_callable(args.policy) if args.policy else None
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
@@ -92,7 +96,7 @@ def _test(args: argparse.Namespace) -> None:
              "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes, "seed": args.seed}
     given.update({"oracle.greedy": False} if args.stochastic else {})
     given.update({"oracle.early_exit": False} if args.no_early_exit else {})
-    given = {k: v for k, v in given.items() if v is not None}
+    given = _given(given)
     if args.config:  # the user's config: the pool must be of its domain
         config = load_config(args.config, **given)
         pool = read_pool(args.pool, expect=config.domain.build())
@@ -141,18 +145,24 @@ def _train_pool(config, out: Path, given: str | None, address: str | None, quiet
     return path
 
 
+def _train_config(args: argparse.Namespace, **options):
+    """The run config of ``pifuzz train`` / ``sweep``, which must have a train section."""
+    from pifuzz_rllib.config import load_config
+
+    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, **options}
+    config = load_config(args.config, **_given(given))
+    if config.train is None:
+        raise PifuzzError(f"{args.config}: no train section")
+    return config
+
+
 def _train(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from pifuzz_rllib.config import load_config
     from pifuzz_rllib.ray_session import start_ray
     from pifuzz_rllib.training import GuidedTraining
 
-    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, "seed": args.seed,
-             "train.pool": args.pool}
-    config = load_config(args.config, **{k: v for k, v in given.items() if v is not None})
-    if config.train is None:
-        raise PifuzzError(f"{args.config}: no train section")
+    config = _train_config(args, seed=args.seed, **{"train.pool": args.pool})
     out = Path(args.out)
     if out.exists() and not args.resume and (out / "checkpoints").exists():
         raise PifuzzError(f"{out}: holds a run already; pass --resume to continue it, or choose another --out")
@@ -180,15 +190,10 @@ def _train(args: argparse.Namespace) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.config import load_config
     from pifuzz_rllib.ray_session import start_ray
     from pifuzz_rllib.sweep import sweep, trial_dir
 
-    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency,
-             "train.env_runners": args.env_runners}
-    config = load_config(args.config, **{k: v for k, v in given.items() if v is not None})
-    if config.train is None:
-        raise PifuzzError(f"{args.config}: no train section")
+    config = _train_config(args, **{"train.env_runners": args.env_runners})
     out = Path(args.out)
     taken = [trial_dir(out, m, s) for m in args.modes for s in args.seeds if trial_dir(out, m, s).exists()]
     if taken:
@@ -217,6 +222,16 @@ def _pool_info(args: argparse.Namespace) -> None:
     print(f"domain options: {info['domain_options']}")
     if info["fuzz"]:
         print(f"fuzzer: seed {info['fuzz'].get('seed')}, settings {info['fuzz'].get('settings')}")
+
+
+def _train_options(p: argparse.ArgumentParser, pool: str, out: str) -> None:
+    """The options ``pifuzz train`` and ``pifuzz sweep`` share."""
+    p.add_argument("--config", required=True, help="run config with a train section, e.g. configs/lunar-lander.yaml")
+    p.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
+    p.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
+    p.add_argument("--pool", help=pool)
+    p.add_argument("--out", required=True, help=out)
+    p.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -253,30 +268,22 @@ def parser() -> argparse.ArgumentParser:
     t.set_defaults(run=_test)
 
     r = sub.add_parser("train", help="testing-guided training (Algorithm 1) or standard training with the same tests")
-    r.add_argument("--config", required=True, help="run config with a train section, e.g. configs/lunar-lander.yaml")
+    _train_options(r, pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)",
+                   out="run folder: checkpoints, logs, TensorBoard events, config")
     r.add_argument("--mode", choices=["guided", "standard"], default="guided",
                    help="guided: Algorithm 1; standard: p* = 0, same tests")
     r.add_argument("--seed", type=int, help="seed (overrides seed)")
-    r.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
-    r.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
-    r.add_argument("--pool", help="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)")
-    r.add_argument("--out", required=True, help="run folder: checkpoints, logs, TensorBoard events, config")
     r.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
-    r.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(run=_train)
 
     w = sub.add_parser("sweep", help="a Ray Tune sweep of pifuzz train runs: modes x seeds")
-    w.add_argument("--config", required=True, help="run config with a train section")
+    _train_options(w, pool="pair pool D shared by all trials (default: as for pifuzz train)",
+                   out="sweep folder (shared storage on a cluster): one run folder per trial")
     w.add_argument("--modes", nargs="+", choices=["guided", "standard"], default=["guided", "standard"])
     w.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4], help="one trial per mode and seed")
-    w.add_argument("--iterations", type=int, help="L (train.iterations)")
-    w.add_argument("--test-frequency", type=float, help="f (train.test_frequency)")
     w.add_argument("--env-runners", type=int, help="env runners per trial (train.env_runners)")
     w.add_argument("--workers", type=int, default=1, help="oracle workers per trial")
-    w.add_argument("--pool", help="pair pool D shared by all trials (default: as for pifuzz train)")
-    w.add_argument("--out", required=True, help="sweep folder (shared storage on a cluster): one run folder per trial")
-    w.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
     w.set_defaults(run=_sweep)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)

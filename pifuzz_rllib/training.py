@@ -45,6 +45,7 @@ import pyarrow as pa
 import ray
 
 from pifuzz_rllib import guided
+from pifuzz_rllib.atomic import write_text
 from pifuzz_rllib.config import RunConfig, to_yaml
 from pifuzz_rllib.domains.base import Domain
 from pifuzz_rllib.errors import PifuzzError
@@ -78,11 +79,8 @@ TRAIN_SCHEMA = pa.schema(
     ]
 )
 
-STATE_SCHEMA = pa.schema(
+STATE_SCHEMA = pa.schema(  # the iteration, the p* window and the test count are the logs' last rows
     [
-        ("iteration", pa.int64()),
-        ("tests", pa.int64()),  # tests submitted so far
-        ("window", pa.list_(pa.float64())),
         ("mode", pa.string()),
         ("seed", pa.int64()),
         ("pool", pa.string()),
@@ -172,13 +170,11 @@ class GuidedTraining:
         self.run, self.mode, self.out = run, mode, Path(out)
         self.domain = run.domain.build()
         self.t = run.train
-        self.iteration, self.tests = 0, 0
-        self.env_steps = 0
+        self.iteration, self.env_steps = 0, 0
         self.window: deque[float] = deque(maxlen=self.t.window)
         self.in_flight: list[InFlight] = []
         self.train_rows: list[dict[str, Any]] = []
         self.records: list[TestRecord] = []
-        self.last_bugs: int | None = None
 
         ckpt = latest_checkpoint(self.out) if resume else None
         if resume and ckpt is None:
@@ -187,6 +183,8 @@ class GuidedTraining:
         if state is not None:
             self._check_resumable(state, pool_path)
             pool_path = state["pool"]
+        if pool_path is None:
+            raise PifuzzError("no pool D given")
         self.pool_path = Path(pool_path)
         self.pool: Pool = read_pool(self.pool_path, expect=self.domain)
         self.pool_sha256 = file_digest(self.pool_path)
@@ -194,7 +192,7 @@ class GuidedTraining:
             raise PifuzzError(f"{self.pool_path}: the pool changed since the checkpoint {ckpt} was written")
 
         self.out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.out / "config.yaml", to_yaml(run))
+        write_text(self.out / "config.yaml", to_yaml(run))
         algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
         self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
@@ -205,8 +203,8 @@ class GuidedTraining:
 
         self.tb = SummaryWriter(str(self.out / "tb"))
         if ckpt is not None:
-            self._restore(ckpt, state)
-        self._broadcast()
+            self._restore(ckpt)
+        self._broadcast(ray.get(self.store.counts.remote())[0])
 
     # -- Algorithm 1 ---------------------------------------------------------
 
@@ -227,8 +225,8 @@ class GuidedTraining:
         if checkpoint_due:  # a checkpoint holds no test in flight
             collected += self._collect(started_by=self.iteration)
         waited = time.perf_counter() - waited
-        p = self._broadcast()
         unique, total = ray.get(self.store.counts.remote())
+        p = self._broadcast(unique)
         row = {
             "iteration": self.iteration, "env_steps": self.env_steps,
             "episode_return_mean": _metric(result, "episode_return_mean", math.nan),
@@ -239,7 +237,10 @@ class GuidedTraining:
             "test_wait_seconds": waited,
         }
         self.train_rows.append(row)
-        write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        if collected:  # C and the test log change only when a test is folded in
+            self._save(self.out)
+        else:
+            write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
         for key in ("episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts", "c_unique", "c_total"):
             self.tb.add_scalar(f"pifuzz/{key}", row[key], self.iteration)
         if checkpoint_due:
@@ -253,6 +254,11 @@ class GuidedTraining:
             if progress is not None:
                 progress(row, self)
 
+    @property
+    def last_bugs(self) -> int | None:
+        """The number of bug states the last collected test found (None before the first)."""
+        return self.records[-1].bugs if self.records else None
+
     def p_star(self) -> float:
         """p* from the current window (0 in standard mode)."""
         return p_star(list(self.window), self.t.alpha) if self.mode == "guided" else 0.0
@@ -262,12 +268,12 @@ class GuidedTraining:
 
         pending = self.oracle.submit(snapshot_from_algorithm(self.algo), self.settings,
                                      self.run.oracle.reset_episodes, name=f"iteration {self.iteration}")
-        self.in_flight.append(InFlight(self.tests, self.iteration, self.env_steps, pending))
-        self.tests += 1
-        return self.tests - 1
+        test = len(self.records) + len(self.in_flight)
+        self.in_flight.append(InFlight(test, self.iteration, self.env_steps, pending))
+        return test
 
     def _collect(self, started_by: int) -> list[int]:
-        """Fold the tests started after iteration ``started_by`` or earlier into C and the test log (waits for them)."""
+        """Fold the tests started at iteration ``started_by`` or before into C and the test log (waiting for them)."""
         done = []
         while self.in_flight and self.in_flight[0].iteration <= started_by:
             job = self.in_flight.pop(0)
@@ -277,17 +283,13 @@ class GuidedTraining:
                 ray.get(self.store.add.remote([self.pool.s_relaxed[i] for i in bugs], bugs, job.test))
             record = TestRecord.of(job.test, job.iteration, job.env_steps, result)
             self.records.append(record)
-            write_log(self.out / "test-log.parquet", self.domain, self.records)
-            write_parquet(self.out / "bugs.parquet", ray.get(self.store.table.remote()))
             self.tb.add_scalar("pifuzz/test_bugs", record.bugs, job.iteration)
-            self.last_bugs = record.bugs
             done.append(job.test)
         return done
 
-    def _broadcast(self) -> float:
-        """Send p* and a batch of C's states (multiplicity-weighted) to every env runner."""
+    def _broadcast(self, unique: int) -> float:
+        """Send p* and a batch of C's states (multiplicity-weighted; C holds ``unique`` states) to every env runner."""
         p = self.p_star()
-        unique, _ = ray.get(self.store.counts.remote())
         starts = []
         if self.mode == "guided" and unique > 0:
             seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
@@ -307,11 +309,9 @@ class GuidedTraining:
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
         self.algo.save_to_path(str((tmp / "algorithm").resolve()))
-        write_parquet(tmp / "bugs.parquet", ray.get(self.store.table.remote()))
-        write_log(tmp / "test-log.parquet", self.domain, self.records)
-        write_table(tmp / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
-        state = {"iteration": self.iteration, "tests": self.tests, "window": list(self.window), "mode": self.mode,
-                 "seed": self.run.seed, "pool": str(self.pool_path.resolve()), "pool_sha256": self.pool_sha256}
+        self._save(tmp)
+        state = {"mode": self.mode, "seed": self.run.seed, "pool": str(self.pool_path.resolve()),
+                 "pool_sha256": self.pool_sha256}
         write_table(tmp / "state.parquet", [state], STATE_SCHEMA, STATE_KIND, self.domain)
         if final.exists():
             shutil.rmtree(final)
@@ -325,19 +325,23 @@ class GuidedTraining:
         if pool_path is not None and Path(pool_path).resolve() != Path(state["pool"]):
             raise PifuzzError(f"{self.out}: the checkpoint was trained on the pool {state['pool']}, not {pool_path}")
 
-    def _restore(self, ckpt: Path, state: dict[str, Any]) -> None:
+    def _save(self, folder: Path, c: pa.Table | None = None) -> None:
+        """C (``c``, or the store's), the test log and the train log into ``folder``."""
+        write_parquet(folder / "bugs.parquet", ray.get(self.store.table.remote()) if c is None else c)
+        write_log(folder / "test-log.parquet", self.domain, self.records)
+        write_table(folder / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+
+    def _restore(self, ckpt: Path) -> None:
         self.algo.restore_from_path(str((ckpt / "algorithm").resolve()))
-        c = BugMultiset.load(ckpt / "bugs.parquet", self.domain)
-        ray.get(self.store.replace.remote(c.to_table()))
+        c = BugMultiset.load(ckpt / "bugs.parquet", self.domain).to_table()
+        ray.get(self.store.replace.remote(c))
         self.records = read_log(ckpt / "test-log.parquet", self.domain)
         self.train_rows = read_table(ckpt / "train-log.parquet", TRAIN_SCHEMA, TRAIN_KIND, self.domain)
-        self.iteration, self.tests = state["iteration"], state["tests"]
-        self.window.extend(state["window"])
-        self.env_steps = self.train_rows[-1]["env_steps"] if self.train_rows else 0
+        last = self.train_rows[-1]  # a checkpoint follows an iteration
+        self.iteration, self.env_steps = last["iteration"], last["env_steps"]
+        self.window.extend(last["window"])
         # The live files may hold rows written after this checkpoint: the resumed run redoes them.
-        write_log(self.out / "test-log.parquet", self.domain, self.records)
-        write_table(self.out / "train-log.parquet", self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
-        write_parquet(self.out / "bugs.parquet", c.to_table())
+        self._save(self.out, c)
 
     def stop(self) -> None:
         """Free the algorithm, the oracle workers and the bug store."""
@@ -348,13 +352,6 @@ class GuidedTraining:
 
 
 # -- files ---------------------------------------------------------------------
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    from pifuzz_rllib.atomic import atomic_path
-
-    with atomic_path(path) as tmp:
-        Path(tmp).write_text(text)
 
 
 def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, domain: Domain) -> None:
@@ -380,8 +377,8 @@ def latest_checkpoint(out: Path) -> Path | None:
 
 def read_state(ckpt: Path) -> dict[str, Any]:
     path = ckpt / "state.parquet"
-    meta = read_header(path, STATE_KIND, SCHEMA_VERSION)
+    read_header(path, STATE_KIND, SCHEMA_VERSION)
     rows = read_parquet(path, STATE_SCHEMA).to_pylist()
     if len(rows) != 1:
         raise PifuzzError(f"{path}: a run state holds one row, found {len(rows)}")
-    return {**rows[0], "domain": meta.get("domain")}
+    return rows[0]
