@@ -21,7 +21,7 @@ oracle:
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 # Measured here: NOT LEARNED YET. Plain RLlib DQN with these settings (no tests) reached a return of
-# only 0.1-0.36 (smoothed) over 100 iterations = 100k env steps, 7 min; a variant with lr 1e-4, gamma 0.99,
+# only 0.07-0.36 (smoothed) over 100 iterations = 100k env steps, 7 min; a variant with lr 1e-4, gamma 0.99,
 # target update 1000 and epsilon decayed over 40k steps did no better (0.04-0.19 by 75k). It needs tuning.
 train:
   algorithm: DQN       # as in the paper

@@ -18,7 +18,7 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Not measured on this machine yet (about 60 ms per env step here); a starting point only.
+# Not measured on this machine yet (about 70 ms per env step here); a starting point only.
 train:
   algorithm: PPO
   iterations: 100      # L: 51k env steps (HighwayEnv script: 50k)
