@@ -6,6 +6,7 @@ domain:
     size: 6
     num_objs: 2
     remove: 1        # distractors removed by the relaxation
+    navigation_only: true  # left, right, forward, done: toggle ends episodes, pickup/drop do not help
 fuzz:
   pairs: 500         # paper: 500 pairs for goto-object
   ct: 1.0            # not in π-fuzz: observations are discrete; 1.0 is about one object
@@ -20,31 +21,30 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here: NOT LEARNED YET. Plain RLlib DQN with these settings (no tests) reached a return of
-# only 0.07-0.36 (smoothed) over 100 iterations = 100k env steps, 7 min; a variant with lr 1e-4, gamma 0.99,
-# target update 1000 and epsilon decayed over 40k steps did no better (0.04-0.19 by 75k). It needs tuning.
 train:
   algorithm: DQN       # as in the paper
-  iterations: 100      # L
-  test_frequency: 0.1  # f: a test every L·f = 10 iterations (paper: 0.02 over longer runs)
+  iterations: 150      # L: 150k env steps
+  test_frequency: 0.1  # f: a test every L·f = 15 iterations (paper: 0.02 over longer runs)
   alpha: 0.35          # α (paper, goto-object)
   window: 100          # k: returns of the last k ordinary-start episodes
   starts_batch: 256
-  checkpoint_every: 20
+  checkpoint_every: 30
   env_runners: 1
   envs_per_env_runner: 4
   model:
     fcnet_hiddens: [128, 128]
   hyperparameters:
-    lr: 0.0005
-    gamma: 0.95
-    train_batch_size_per_learner: 64
+    lr: 0.0001
+    gamma: 0.9         # short horizon: the reward comes once, at the goal
+    train_batch_size_per_learner: 128
     n_step: 3
     double_q: true
     dueling: true
-    target_network_update_freq: 500
+    target_network_update_freq: 2000
     num_steps_sampled_before_learning_starts: 1000
-    epsilon: [[0, 1.0], [20000, 0.05]]
-    replay_buffer_config: {type: PrioritizedEpisodeReplayBuffer, capacity: 50000, alpha: 0.6, beta: 0.4}
+    epsilon: [[0, 1.0], [40000, 0.02]]
+    # uniform replay: with prioritized replay (alpha 0.6) the greedy policy looped (expected reward 0.0
+    # at 30k steps, 0.10 at 150k), against 0.74 at 30k with this buffer
+    replay_buffer_config: {type: EpisodeReplayBuffer, capacity: 100000}
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

@@ -15,28 +15,34 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here (seed 0, the 200-pair pool, 2 cores, tests included), 100 iterations = 400k env steps:
-#   standard: ordinary-start return 75 (mean of the last 100 training episodes), greedy expected reward
-#             180 (last test).  guided: 112 and 168.  Not solved (200) in this budget; see the README.
+# Measured here (seed 0, the 200-pair pool, 2 cores, tests included), 72 iterations = 1.18M env steps,
+# greedy expected reward over 20 ordinary episodes (the oracle's test) / stochastic ordinary-start return:
+#   standard: 183 last test, >= 195 in 11 of the 12 tests from 459k steps on (peak 232) / 127.
+#   guided:   218 last test, >= 200 in the last 3 tests, from 1.05M steps on (peak 231) / 126.
+# The greedy policy solves it (200); the stochastic training return stays lower.
 train:
   algorithm: PPO
-  iterations: 100      # L: 400k env steps
-  test_frequency: 0.05 # f: a test every L·f = 5 iterations (paper: 0.02 over longer runs)
+  iterations: 72       # L: 72 x 16384 = 1.18M env steps
+  test_frequency: 0.05 # f: a test every L·f = 4 iterations (paper: 0.02 over longer runs)
   alpha: 0.5           # α (paper)
   window: 100          # k: returns of the last k ordinary-start episodes
   starts_batch: 256
-  checkpoint_every: 10
+  checkpoint_every: 12
   env_runners: 1
-  envs_per_env_runner: 4
-  model: {}            # RLlib's default MLP (256x256)
-  hyperparameters:
-    train_batch_size_per_learner: 4000
-    minibatch_size: 128
-    num_epochs: 6
+  envs_per_env_runner: 16
+  model:               # rl-zoo's LunarLander PPO: 64x64 tanh
+    fcnet_hiddens: [64, 64]
+    fcnet_activation: tanh
+  hyperparameters:     # rl-zoo's LunarLander PPO (16 envs x 1024 steps, minibatch 64, 4 epochs)
+    train_batch_size_per_learner: 16384
+    minibatch_size: 64
+    num_epochs: 4
     lr: 0.0003
-    gamma: 0.99
+    gamma: 0.999
     lambda_: 0.98
     entropy_coeff: 0.01
+    clip_param: 0.2
+    use_kl_loss: false
     vf_clip_param: 1000.0   # RLlib's default 10 clips value targets of LunarLander's scale (returns in the hundreds)
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0

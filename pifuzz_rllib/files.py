@@ -66,10 +66,21 @@ def header_options(path: Path, meta: dict[str, str]) -> dict:
         raise PifuzzError(f"{path}: pifuzz.domain_options is not valid JSON") from None
 
 
+def _canonical(options: dict) -> dict:
+    return json.loads(json.dumps(options, sort_keys=True))
+
+
 def check_domain(path: Path, meta: dict[str, str], domain: Domain) -> None:
-    """Refuse a file of another domain, or of the same domain with other options."""
+    """Refuse a file of another domain, or of the same domain with other options.
+
+    An option the header does not record (one added to the domain after the
+    file was written) counts as the option's default.
+    """
     options = header_options(path, meta)
-    if meta.get("domain") != domain.name or json.loads(json.dumps(domain.options(), sort_keys=True)) != options:
+    same = meta.get("domain") == domain.name and _canonical({**type(domain)().options(), **options}) == _canonical(
+        domain.options()
+    )
+    if not same:
         raise PifuzzError(
             f"{path}: {meta['kind']} of domain {meta.get('domain')!r} with options {options}, "
             f"not {domain.name!r} with options {domain.options()}"

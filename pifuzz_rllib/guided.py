@@ -24,6 +24,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 from pifuzz_rllib.domains.base import Domain, StateRecord
@@ -105,12 +106,20 @@ def sub_envs(env_runner) -> list[gym.Env]:
     return [] if env is None else list(env.unwrapped.envs)
 
 
-def broadcast_starts(algo, starts: list[StateRecord], p_star: float, remote_ids: list[int] | None = None) -> None:
-    """Send the batch of C's states and p* to every sub-env of every runner (or of the runners ``remote_ids``)."""
+def broadcast_starts(
+    algo, starts: list[StateRecord] | ray.ObjectRef, p_star: float, remote_ids: list[int] | None = None
+) -> None:
+    """Send the batch of C's states and p* to every sub-env of every runner (or of the runners ``remote_ids``).
+
+    The batch is in the object store once (``starts`` may already be a reference
+    to it); each runner fetches it from there.
+    """
+    batch = starts if isinstance(starts, ray.ObjectRef) else ray.put(starts)
 
     def send(env_runner) -> None:
+        fetched = ray.get(batch)
         for e in sub_envs(env_runner):
-            e.get_wrapper_attr("set_starts")(starts, p_star)
+            e.get_wrapper_attr("set_starts")(fetched, p_star)
 
     algo.env_runner_group.foreach_env_runner(send, remote_worker_ids=remote_ids, local_env_runner=remote_ids is None)
 

@@ -293,7 +293,7 @@ class GuidedTraining:
         starts = []
         if self.mode == "guided" and unique > 0:
             seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
-            starts = ray.get(self.store.sample.remote(self.t.starts_batch, seed))
+            starts = self.store.sample.remote(self.t.starts_batch, seed)  # stays in the object store
         self.algo._pifuzz_broadcast = (starts, p)  # for on_env_runners_recreated
         guided.broadcast_starts(self.algo, starts, p)
         return p

@@ -174,3 +174,38 @@ def test_restore_into_a_used_env_equals_restore_into_a_fresh_one(name):
     assert np.array_equal(d.restore(used, second), d.restore(fresh, second))
     actions = [space.sample() for _ in range(REPLAY)]
     assert play(used, actions) == play(fresh, actions)
+
+
+def test_goto_object_target_mask_marks_the_target_cell_of_the_view_only():
+    d = domains.get("goto-object", size=8, num_objs=4)
+    env = d.make_env()
+    u = env.unwrapped
+    seen = 0
+    for seed in range(40):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(int(np.random.default_rng(seed).integers(4))):
+            obs, *_ = env.step(u.actions.left)
+        mask = obs[-49:].reshape(7, 7)
+        view = u.relative_coords(*u.target_pos)
+        visible = view is not None and u.gen_obs_grid()[1][view]
+        expected = np.zeros((7, 7))
+        if visible:
+            expected[view] = 1.0
+            seen += 1
+        assert np.array_equal(mask, expected), seed
+    assert 0 < seen < 40
+
+
+def test_goto_object_navigation_actions_are_minigrids_left_right_forward_done():
+    from pifuzz_rllib.domains.goto_object import NAVIGATION
+
+    nav = domains.get("goto-object", navigation_only=True).make_env()
+    full = domains.get("goto-object").make_env()
+    assert nav.action_space == gym.spaces.Discrete(4)
+    assert [int(a) for a in NAVIGATION] == [0, 1, 2, 6]
+    rng = np.random.default_rng(0)
+    for seed in range(20):
+        nav.reset(seed=seed)
+        full.reset(seed=seed)
+        actions = rng.integers(4, size=12)
+        assert play(nav, actions) == play(full, [int(NAVIGATION[a]) for a in actions])

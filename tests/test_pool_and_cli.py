@@ -226,3 +226,14 @@ def test_every_shipped_config_is_valid(name):
     config = load_config(CONFIGS / f"{name}.yaml")
     assert config.domain.name == name
     assert config.fuzz.pairs == {"goto-object": 500, "dynamic-obstacles": 500, "intersection": 500}.get(name, 1000)
+
+
+def test_an_option_the_header_lacks_counts_as_its_default(pool_file, tmp_path):
+    table = pq.read_table(pool_file)
+    recorded = json.loads(table.schema.metadata[b"pifuzz.domain_options"])
+    del recorded["navigation_only"]  # as written before the option existed
+    meta = {**table.schema.metadata, b"pifuzz.domain_options": json.dumps(recorded).encode()}
+    pq.write_table(table.replace_schema_metadata(meta), tmp_path / "old.parquet")
+    assert len(read_pool(tmp_path / "old.parquet", expect=domains.get("goto-object"))) == len(table)
+    with pytest.raises(PifuzzError, match="pair-pool of domain 'goto-object'"):
+        read_pool(tmp_path / "old.parquet", expect=domains.get("goto-object", navigation_only=True))

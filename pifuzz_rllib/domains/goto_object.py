@@ -1,12 +1,21 @@
 """``goto-object``: MiniGrid GoToObject (default 6x6, 2 objects: MiniGrid-GoToObject-6x6-N2).
 
-Chosen because DQN learns it on a laptop. The observation (see
+Chosen as the registered size DQN can learn on a laptop. The observation (see
 ``minigrid_common``) ends with the mission: a one-hot of the target's color
-(6, ``COLOR_NAMES`` order) and of its type (3: key, ball, box).
+(6, ``COLOR_NAMES`` order) and of its type (3: key, ball, box), then a 7x7
+mask of the view's cells that hold an object of that color and type. The mask
+is the mission grounded in the view: a flat MLP sees each cell's type and
+color as two scalars, and without the mask must learn their conjunction with
+the one-hot for every cell; DQN without the mask stayed at returns of 0.07-0.36.
 
 State: the common MiniGrid record plus the target, ``target_type``,
 ``target_color`` and ``target_pos`` (the cell the ``done`` reward is checked
 against).
+
+Actions: MiniGrid's seven, or with ``navigation_only`` the four this task
+uses (left, right, forward, done; ``NAVIGATION``). Of the other three, toggle
+ends the episode without reward (under epsilon-greedy exploration it cuts
+episodes short) and pickup/drop only move objects.
 
 Relaxation (π-fuzz): ``remove`` distractors, objects on the grid other than
 the target (another type or color), chosen at random, are taken off the grid.
@@ -27,10 +36,12 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
+import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 from minigrid.core.constants import COLOR_NAMES, COLOR_TO_IDX, OBJECT_TO_IDX
 from minigrid.envs import GoToObjectEnv
+from minigrid.core.actions import Actions
 
 from pifuzz_rllib.domains.base import StateRecord
 from pifuzz_rllib.domains.minigrid_common import COMMON_FIELDS, EMPTY_CELL, MiniGridDomain, grid_array
@@ -38,6 +49,19 @@ from pifuzz_rllib.errors import NotRelaxable
 
 OBJ_TYPES = ("key", "ball", "box")
 COLOR_IDX = {c: i for i, c in enumerate(COLOR_NAMES)}  # mission one-hot order, not minigrid's COLOR_TO_IDX
+VIEW = 7  # MiniGrid's default agent_view_size
+NAVIGATION = (Actions.left, Actions.right, Actions.forward, Actions.done)
+
+
+class NavigationActions(gym.ActionWrapper):
+    """``Discrete(4)``: action i is MiniGrid's ``NAVIGATION[i]``."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.action_space = gym.spaces.Discrete(len(NAVIGATION))
+
+    def action(self, action):
+        return NAVIGATION[int(action)]
 
 
 def distractor_cells(state: StateRecord) -> list[tuple[int, int]]:
@@ -56,7 +80,7 @@ def distractor_cells(state: StateRecord) -> list[tuple[int, int]]:
 @dataclasses.dataclass(frozen=True)
 class GoToObject(MiniGridDomain):
     name: ClassVar[str] = "goto-object"
-    mission_size: ClassVar[int] = len(COLOR_NAMES) + len(OBJ_TYPES)
+    mission_size: ClassVar[int] = len(COLOR_NAMES) + len(OBJ_TYPES) + VIEW * VIEW
     state_type: ClassVar[pa.StructType] = pa.struct(
         COMMON_FIELDS
         + [
@@ -69,17 +93,23 @@ class GoToObject(MiniGridDomain):
     size: int = 6
     num_objs: int = 2
     remove: int = 1
+    navigation_only: bool = False
 
     def _base_env(self) -> GoToObjectEnv:
         return GoToObjectEnv(size=self.size, numObjs=self.num_objs)
 
-    def mission_features(self, mission: str) -> np.ndarray:
-        """One-hot color and type of the target named by "go to the {color} {type}"."""
+    def make_env(self) -> gym.Env:
+        env = super().make_env()
+        return NavigationActions(env) if self.navigation_only else env
+
+    def mission_features(self, mission: str, image: np.ndarray) -> np.ndarray:
+        """One-hot color and type of the target named by "go to the {color} {type}", then the target mask."""
         color, obj_type = mission.split()[-2:]
-        out = np.zeros(self.mission_size, dtype=np.float32)
-        out[COLOR_IDX[color]] = 1.0
-        out[len(COLOR_NAMES) + OBJ_TYPES.index(obj_type)] = 1.0
-        return out
+        one_hot = np.zeros(len(COLOR_NAMES) + len(OBJ_TYPES), dtype=np.float32)
+        one_hot[COLOR_IDX[color]] = 1.0
+        one_hot[len(COLOR_NAMES) + OBJ_TYPES.index(obj_type)] = 1.0
+        mask = (image[..., 0] == OBJECT_TO_IDX[obj_type]) & (image[..., 1] == COLOR_TO_IDX[color])
+        return np.concatenate([one_hot, mask.astype(np.float32).ravel()])
 
     def _extra_record(self, u: GoToObjectEnv) -> StateRecord:
         return {

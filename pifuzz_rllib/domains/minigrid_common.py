@@ -2,7 +2,8 @@
 
 Observation: the 7x7x3 egocentric image, flattened and scaled to [0, 1] per
 channel (object index / 10, color index / 5, state / 2), then a one-hot of
-the agent's direction (4), then the domain's mission features (if any).
+the agent's direction (4), then the domain's mission features (if any),
+computed from the mission and the image.
 
 State: MiniGrid keeps its whole state in plain attributes of the unwrapped
 env, so a record is those attributes, not a replay recipe:
@@ -64,7 +65,7 @@ COMMON_FIELDS = [
 ]
 
 
-def no_mission_features(mission: str) -> np.ndarray:
+def no_mission_features(mission: str, image: np.ndarray) -> np.ndarray:
     """No mission features: for tasks whose mission never changes."""
     return np.zeros(0, dtype=np.float32)
 
@@ -75,7 +76,7 @@ class FlatObservation(gym.ObservationWrapper):
     def __init__(
         self,
         env: gym.Env,
-        mission_features: Callable[[str], np.ndarray] = no_mission_features,
+        mission_features: Callable[[str, np.ndarray], np.ndarray] = no_mission_features,
         mission_size: int = 0,
     ):
         super().__init__(env)
@@ -84,9 +85,10 @@ class FlatObservation(gym.ObservationWrapper):
         self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(size,), dtype=np.float32)
 
     def observation(self, obs: dict[str, Any]) -> np.ndarray:
-        image = (np.asarray(obs["image"], dtype=np.float32) / IMAGE_SCALE).ravel()
+        raw = np.asarray(obs["image"])
+        image = (raw.astype(np.float32) / IMAGE_SCALE).ravel()
         direction = np.eye(4, dtype=np.float32)[int(obs["direction"])]
-        return np.concatenate([image, direction, self._mission_features(obs["mission"])])
+        return np.concatenate([image, direction, self._mission_features(obs["mission"], raw)])
 
 
 def grid_array(state: StateRecord) -> np.ndarray:
@@ -166,9 +168,9 @@ class MiniGridDomain(Domain):
     def _restore_extra(self, u: MiniGridEnv, state: StateRecord) -> None:
         """Set the task's own fields; runs after the common state is restored."""
 
-    def mission_features(self, mission: str) -> np.ndarray:
-        """The ``mission_size`` features of a mission string (none by default)."""
-        return no_mission_features(mission)
+    def mission_features(self, mission: str, image: np.ndarray) -> np.ndarray:
+        """The ``mission_size`` features of a mission and the view's (7, 7, 3) image (none by default)."""
+        return no_mission_features(mission, image)
 
     def make_env(self) -> gym.Env:
         base = gym.wrappers.OrderEnforcing(self._base_env())
