@@ -21,6 +21,16 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
+# Measured here (seed 0, the config's own 500-pair pool, 2 cores, tests included), 150 iterations = 150k
+# env steps: greedy expected reward over 20 ordinary episodes (the oracle's test) / epsilon-greedy
+# ordinary-start return (epsilon 0.02):
+#   standard: peak 0.88 at 60k steps, then 0.83, 0.78, 0.78, 0.68, 0.69, 0.69 (last) / 0.83.
+#   guided:   peak 0.88 at 45k-60k steps, then 0.83, 0.83, 0.83, 0.73, 0.49, 0.73 (last) / 0.87.
+# A path of 3-8 steps scores 0.96-0.99 (1 - 0.9 steps/180). DQN learns the task, but its greedy policy
+# gets worse after 60k: stop near 60k steps, or expect 0.7-0.8. Earlier variants (epsilon-greedy return,
+# RLlib-only runs): without the target mask 0.07-0.36 over 100k steps; with the mask but all seven actions
+# 0.00-0.13 by 45k; with prioritized replay (pifuzz train, lr 2.5e-4) the greedy policy looped: 0.14 guided,
+# 0.10 standard at 150k.
 train:
   algorithm: DQN       # as in the paper
   iterations: 150      # L: 150k env steps
@@ -43,8 +53,8 @@ train:
     target_network_update_freq: 2000
     num_steps_sampled_before_learning_starts: 1000
     epsilon: [[0, 1.0], [40000, 0.02]]
-    # uniform replay: with prioritized replay (alpha 0.6) the greedy policy looped (expected reward 0.0
-    # at 30k steps, 0.10 at 150k), against 0.74 at 30k with this buffer
+    # uniform replay: with prioritized replay (alpha 0.6) and batch 64, otherwise these settings, the greedy
+    # expected reward was 0.0 at 15k and 30k steps, against 0.59 and 0.74 with this buffer and batch 128
     replay_buffer_config: {type: EpisodeReplayBuffer, capacity: 100000}
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0
