@@ -19,7 +19,10 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Not measured on this machine yet (about 40 ms per env step here); a starting point only.
+# Measured here only without tests (an RLlib-only run of this config, seed 0, stochastic return, 913 s):
+# 14.6 at 2.6k env steps, 20.0 at 5k, then 15.5-21.9 up to 20.5k (episodes of 20-28 of 30 steps).
+# It plateaus at once. No pifuzz train run yet: one test of the 1000-pair pool runs up to 10,000 episodes
+# at about 43 ms a step here.
 train:
   algorithm: PPO
   iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)
