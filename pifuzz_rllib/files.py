@@ -77,10 +77,8 @@ def check_domain(path: Path, meta: dict[str, str], domain: Domain) -> None:
     file was written) counts as the option's default.
     """
     options = header_options(path, meta)
-    same = meta.get("domain") == domain.name and _canonical({**type(domain)().options(), **options}) == _canonical(
-        domain.options()
-    )
-    if not same:
+    recorded = {**type(domain)().options(), **options}  # the defaults, overridden by what the header records
+    if meta.get("domain") != domain.name or _canonical(recorded) != _canonical(domain.options()):
         raise PifuzzError(
             f"{path}: {meta['kind']} of domain {meta.get('domain')!r} with options {options}, "
             f"not {domain.name!r} with options {domain.options()}"

@@ -39,9 +39,9 @@ from typing import ClassVar
 import gymnasium as gym
 import numpy as np
 import pyarrow as pa
+from minigrid.core.actions import Actions
 from minigrid.core.constants import COLOR_NAMES, COLOR_TO_IDX, OBJECT_TO_IDX
 from minigrid.envs import GoToObjectEnv
-from minigrid.core.actions import Actions
 
 from pifuzz_rllib.domains.base import StateRecord
 from pifuzz_rllib.domains.minigrid_common import COMMON_FIELDS, EMPTY_CELL, MiniGridDomain, grid_array
