@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -237,3 +238,16 @@ def test_an_option_the_header_lacks_counts_as_its_default(pool_file, tmp_path):
     assert len(read_pool(tmp_path / "old.parquet", expect=domains.get("goto-object"))) == len(table)
     with pytest.raises(PifuzzError, match="pair-pool of domain 'goto-object'"):
         read_pool(tmp_path / "old.parquet", expect=domains.get("goto-object", navigation_only=True))
+
+
+def test_a_closed_stdout_ends_quietly(pool_file):
+    """`pifuzz ... | head`: the reader is gone before the output is written; no traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # every write now fails with EPIPE
+    try:
+        # unbuffered, so the first write fails inside the command, not in the exit flush
+        result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(pool_file)], stdout=write_end,
+                                stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    finally:
+        os.close(write_end)
+    assert (result.returncode, result.stderr) == (1, "")
