@@ -42,7 +42,7 @@ train:
     train_batch_size_per_learner: 2048
     minibatch_size: 256
     num_epochs: 8
-    lr: 0.0005
+    lr: [[0, 0.0005], [123000, 0.00001]]   # linear decay over the 60 iterations' 123k env steps
     gamma: 0.99
     lambda_: 0.95
     entropy_coeff: 0.05   # 0.01 settles on turning in place (return 0, no goal)
