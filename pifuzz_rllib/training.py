@@ -126,7 +126,10 @@ def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
     t = run.train
     config = (PPOConfig() if t.algorithm == "PPO" else DQNConfig()).environment(env)
     # Explicit runners: PPO's default of 2 runners (3 CPUs) stays pending on a 2-CPU machine.
-    config = config.env_runners(num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner)
+    # No sample timeout: at RLlib's 60 s a slow env on a loaded machine (intersection, highway) has
+    # its batch dropped, so the iteration trains on fewer steps and the run no longer follows its seed.
+    config = config.env_runners(num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner,
+                                sample_timeout_s=None)
     config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)
     try:
         config = config.training(**t.hyperparameters).rl_module(model_config=dict(t.model))

@@ -13,7 +13,8 @@ from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.results import read_log
 from pifuzz_rllib.training import train_log_run
 
-CONFIG = Path("configs/dynamic-obstacles.yaml")
+CONFIGS = Path("configs")
+CONFIG = CONFIGS / "dynamic-obstacles.yaml"
 
 
 def write_config(tmp_path, **changes) -> Path:
@@ -80,6 +81,16 @@ def test_an_unknown_hyperparameter_is_named_before_anything_starts(ray_session, 
     config = load_config(CONFIG, **{"train.hyperparameters.learning_rate": 0.1})
     with pytest.raises(PifuzzError, match="train.hyperparameters"):
         algorithm_config(config, "pifuzz-dynamic-obstacles")
+
+
+@pytest.mark.parametrize("name", ["dynamic-obstacles", "goto-object"])
+def test_sampling_waits_for_slow_runners(name):
+    """RLlib's 60 s sample timeout drops a slow runner's batch: the iteration would train on fewer steps."""
+    from pifuzz_rllib.training import algorithm_config
+
+    config = algorithm_config(load_config(CONFIGS / f"{name}.yaml"), f"pifuzz-{name}")
+    assert config.sample_timeout_s is None
+    assert config.num_env_runners == 1  # the shipped configs sample on a remote runner, where it applies
 
 
 def test_a_run_folder_with_checkpoints_is_not_overwritten(capsys, tmp_path):
