@@ -20,12 +20,11 @@ oracle:
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 # Measured here (seed 0, pool of 500 pairs, 2 cores, tests included), 60 iterations = 123k env steps:
-#   standard: ordinary-start return 0.90 (mean of the last 100 training episodes), greedy expected
-#             reward 0.92; 235 s.  guided: 0.90 and 0.92; 232 s.  Both pass 0.8 at iteration 22 (45k steps).
-# Over 5 seeds per mode (a pifuzz sweep with --env-runners 0, so other seeds than the above), the greedy
-# policy reached 0.91-0.93 in all 10 runs but fell back to 0 late in 4 (guided seeds 0 and 1, standard
-# seeds 0 and 2). A linearly decaying lr ([[0, 0.0005], [123000, 0.00001]]) kept all four up (last tests
-# 0.90-0.93): a candidate fix, not applied here until it is measured over all 10 runs.
+#   guided: ordinary-start return 0.91 (mean of the last 100 training episodes), greedy expected
+#           reward at the last test 0.92; 235 s.  standard: 0.91 and 0.92.
+# Over 5 seeds per mode (a pifuzz sweep with --env-runners 0, so other seeds than the above) the last
+# test's greedy expected reward was 0.90-0.93 in all 10 runs. The lr decay is what keeps it there: with
+# a constant lr of 0.0005 (an earlier session) the greedy policy fell back to 0 late in 4 of the 10.
 train:
   algorithm: PPO
   iterations: 60       # L
