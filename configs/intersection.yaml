@@ -18,13 +18,17 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here only without tests: an RLlib-only run of this config (`algo.train()` for 40
-# iterations = 19k env steps, seed 0, 2027 s, about 50 s an iteration). RLlib's episode_return_mean
-# (stochastic actions, read every 5 iterations) was 3.6 at 2.6k env steps, then 4.0-4.5 up to 19k,
-# in episodes of 7.5-8.1 of 13 steps. For scale, 30 episodes each (seeds 1000-1029): uniform random
-# actions 0.95, always "idle" or always "faster" 4.39 (15 of 30 crash), always "slower" 0.0. So at
-# 19k env steps PPO is level with a constant-speed policy: not learned yet. The HighwayEnv script
-# trains 50k steps (this config's 100 iterations, about 1.4 h here). No pifuzz train run yet.
+# Measured here only without tests: RLlib-only runs of this config (`algo.train()`, seed 0), with the
+# greedy policy scored every 10 iterations over 30 episodes (env seeds 1000-1029). For scale, on those
+# seeds: always "idle" or always "faster" 4.39 (15 of 30 crash), uniform random actions 0.95, always
+# "slower" 0.0; hand-written brake-for-a-predicted-conflict rules 1.05-3.19. Not learned:
+#   this config, 50 iterations (23k env steps; before sampling lost its timeout, 2.5k steps were dropped
+#     under load): greedy 4.26, 3.97, 3.99, 3.89, 3.91 (15-16 crashes of 30);
+#   gamma 0.95, 100 iterations (51k env steps, the HighwayEnv script's budget; 72 min): greedy 3.06-3.90,
+#     3.52 at the end (17 crashes);
+#   gamma 0.99 and 256x256, 100 iterations (51k env steps; 70 min): greedy 3.39-4.36, 4.23 at the end
+#     (15 crashes).
+# No pifuzz train run yet.
 train:
   algorithm: PPO
   iterations: 100      # L: 51k env steps (HighwayEnv script: 50k)
