@@ -246,8 +246,9 @@ def test_a_closed_stdout_ends_quietly(pool_file):
     os.close(read_end)  # every write now fails with EPIPE
     try:
         # unbuffered, so the first write fails inside the command, not in the exit flush
-        result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(pool_file)], stdout=write_end,
-                                stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(pool_file)],
+                                stdout=write_end, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
     finally:
         os.close(write_end)
     assert (result.returncode, result.stderr) == (1, "")
