@@ -58,7 +58,7 @@ from pifuzz_rllib.results import TestRecord, read_log, write_log
 
 MODES = ("guided", "standard")
 TRAIN_KIND, STATE_KIND, SCHEMA_VERSION = "train-log", "run-state", 1
-TRAIN_LOG, TEST_LOG = "train-log.parquet", "test-log.parquet"  # in a run folder and in each checkpoint
+TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
 
 TRAIN_SCHEMA = pa.schema(
     [
@@ -331,7 +331,7 @@ class GuidedTraining:
 
     def _save(self, folder: Path, c: pa.Table | None = None) -> None:
         """C (``c``, or the store's), the test log and the train log into ``folder``."""
-        write_parquet(folder / "bugs.parquet", ray.get(self.store.table.remote()) if c is None else c)
+        write_parquet(folder / BUGS, ray.get(self.store.table.remote()) if c is None else c)
         write_log(folder / TEST_LOG, self.domain, self.records)
         self._write_train_log(folder)
 
@@ -343,7 +343,7 @@ class GuidedTraining:
 
     def _restore(self, ckpt: Path) -> None:
         self.algo.restore_from_path(str((ckpt / "algorithm").resolve()))
-        c = BugMultiset.load(ckpt / "bugs.parquet", self.domain).to_table()
+        c = BugMultiset.load(ckpt / BUGS, self.domain).to_table()
         ray.get(self.store.replace.remote(c))
         self.records = read_log(ckpt / TEST_LOG, self.domain)
         self.train_rows = read_table(ckpt / TRAIN_LOG, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
