@@ -18,10 +18,10 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here only without tests: RLlib-only runs of this config (`algo.train()`, seed 0), with the
-# greedy policy scored every 10 iterations over 30 episodes (env seeds 1000-1029). For scale, on those
-# seeds: always "idle" or always "faster" 4.39 (15 of 30 crash), uniform random actions 0.95, always
-# "slower" 0.0; hand-written brake-for-a-predicted-conflict rules 1.05-3.19. Not learned:
+# Measured here only without tests: `python benchmarks/learning_curve.py --config configs/intersection.yaml
+# --iterations 100 --every 10 [--set KEY=VALUE]` (seed 0; the greedy policy scored every 10 iterations over
+# 30 episodes, env seeds 1000-1029). For scale, on those seeds (an earlier session): always "idle" or
+# always "faster" 4.39 (15 of 30 crash), uniform random actions 0.95, always "slower" 0.0. Not learned:
 #   this config, 50 iterations (23k env steps; before sampling lost its timeout, 2.5k steps were dropped
 #     under load): greedy 4.26, 3.97, 3.99, 3.89, 3.91 (15-16 crashes of 30);
 #   gamma 0.95, 100 iterations (51k env steps, the HighwayEnv script's budget; 72 min): greedy 3.06-3.90,

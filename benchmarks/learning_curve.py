@@ -1,0 +1,75 @@
+"""How far a training config learns, without tests: RLlib alone, with the greedy policy scored as it goes.
+
+Builds the config's RLlib algorithm exactly as ``pifuzz train`` does (same
+env, callbacks and seed; C stays empty, so no bug-state starts), calls
+``algo.train()`` ``--iterations`` times and prints, per iteration, the env
+steps, RLlib's ``episode_return_mean`` (stochastic actions) and mean episode
+length. Every ``--every`` iterations it also plays the greedy policy (what the
+oracle tests) for ``--episodes`` episodes on env seeds 1000, 1001, ... and
+prints their mean return and mean length, and the share of episodes that
+ended in a crash (``info["crashed"]``: the traffic domains).
+
+    python benchmarks/learning_curve.py --config configs/intersection.yaml --iterations 100 --every 10 \
+        --set train.hyperparameters.gamma=0.95
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from pifuzz_rllib.config import load_config
+from pifuzz_rllib.ray_session import start_ray
+from pifuzz_rllib.rllib_policy import build_policy, snapshot_from_algorithm
+from pifuzz_rllib.training import algorithm_config, register_training_env
+
+
+def greedy_score(policy, env, episodes: int) -> tuple[float, float, int]:
+    """(mean return, mean length, crashes) of ``policy`` over ``episodes`` episodes on seeds 1000, 1001, ..."""
+    returns, lengths, crashes = [], [], 0
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=1000 + episode)
+        done, total, steps, info = False, 0.0, 0, {}
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(policy(obs[None])[0])
+            total, steps, done = total + reward, steps + 1, terminated or truncated
+        returns.append(total)
+        lengths.append(steps)
+        crashes += bool(info.get("crashed", False))
+    return float(np.mean(returns)), float(np.mean(lengths)), crashes
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--iterations", type=int, required=True)
+    ap.add_argument("--every", type=int, default=10, help="score the greedy policy every N iterations")
+    ap.add_argument("--episodes", type=int, default=30)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                    help="config overrides, e.g. train.hyperparameters.gamma=0.95")
+    args = ap.parse_args()
+    overrides = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
+    run = load_config(args.config, **overrides)
+    start_ray(num_cpus=2)
+    domain = run.domain.build()
+    env = domain.make_env()
+    algo = algorithm_config(run, register_training_env(domain, run.seed)).build_algo()
+    start = time.perf_counter()
+    print("iteration env_steps return_mean len_mean [greedy_return greedy_len crashes] seconds", flush=True)
+    for i in range(1, args.iterations + 1):
+        runners = algo.train().get("env_runners", {})
+        line = [i, runners.get("num_env_steps_sampled_lifetime"), round(runners.get("episode_return_mean", np.nan), 3),
+                round(runners.get("episode_len_mean", np.nan), 1)]
+        if i % args.every == 0 or i == args.iterations:
+            policy = build_policy(snapshot_from_algorithm(algo), env.action_space)
+            mean_return, mean_length, crashes = greedy_score(policy, env, args.episodes)
+            line += ["greedy", round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}"]
+        print(*line, round(time.perf_counter() - start), flush=True)
+    algo.stop()
+
+
+if __name__ == "__main__":
+    main()
