@@ -16,13 +16,16 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here only without tests: an RLlib-only run of this config (`algo.train()` for 250
-# iterations, seed 0, 1450 s). RLlib's episode_return_mean (stochastic actions; read every 5
-# iterations) was -123 to -104 up to 184k env steps, -6 to -106 up to 533k, first positive at 635k,
-# then swung between -67 and 190 from 697k to 1.02M env steps, ending at -25 (it walks, then falls:
-# mean episode lengths of 395-1600 steps). Not solved (300): rl-zoo also normalises the observations
-# and trains 5M steps. No pifuzz train run yet: a walking policy's episodes last up to 1600 steps,
-# so one test of the 1000-pair pool can run millions of env steps.
+# Measured here only without tests: `python benchmarks/learning_curve.py --config configs/bipedal.yaml
+# --iterations 250 --every 25 --episodes 10` (seed 0; the greedy policy scored every 25 iterations over
+# 10 episodes, env seeds 1000-1009; 1548 s while another run shared the cores). Greedy return -118 at
+# 102k env steps, 33 and 39 at 205k and 307k, then 154, 170, 60, 126, 156, 159 and 173 at 410k-1.03M
+# (every episode runs the full 1600 steps: it walks without falling, too slowly to reach the end).
+# RLlib's stochastic episode_return_mean ended between 48 and 153. Not solved (300): rl-zoo also
+# normalises observations and rewards and trains 5M steps. Before use_kl_loss and vf_clip_param were
+# set (an earlier session, 1.02M env steps): first positive at 635k, ending at -25.
+# No pifuzz train run yet: a walking policy's episodes last up to 1600 steps, so one test of the
+# 1000-pair pool can run millions of env steps.
 train:
   algorithm: PPO
   iterations: 250      # L: 1M env steps; rl-zoo trains 5M, out of reach of a laptop
@@ -43,5 +46,7 @@ train:
     lambda_: 0.95
     clip_param: 0.18
     entropy_coeff: 0.0
+    use_kl_loss: false       # SB3's PPO has no KL penalty (RLlib's default adds one)
+    vf_clip_param: 1000000.0 # RLlib clips the squared value error at 10 by default; a fall costs -100
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0
