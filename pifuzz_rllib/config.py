@@ -93,6 +93,7 @@ class TrainConfig(_Strict):
     env_runners: int = Field(1, ge=0, description="RLlib env runners (0: sample on the driver)")
     envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
     model: dict[str, Any] = Field(default_factory=dict, description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens")
+    mean_std_filter: bool = Field(False, description="normalise observations with RLlib's MeanStdFilter connector")
     hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")
     pool: str | None = Field(None, description="pair pool D (Parquet); none: fuzz one before training")
 

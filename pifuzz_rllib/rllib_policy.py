@@ -8,8 +8,14 @@ as RLlib's module-to-env connector pipeline does (``GetActions``), and maps
 Box actions to the env's bounds like ``NormalizeAndClipActions`` with RLlib's
 defaults (``normalize_actions=True``, ``clip_actions=False``).
 
-Not covered: recurrent modules, env-to-module connectors that change
-observations (e.g. ``MeanStdFilter``, flattening), and non-default
+If the env runners filter observations with RLlib's ``MeanStdFilter``
+env-to-module connector, the snapshot carries the filter's running stats as
+they were when it was taken (the local runner's, merged from all runners), and
+the policy applies them frozen, with RLlib's own filter code, before the
+module. Any other connector that the env-to-module pipeline adds to RLlib's
+defaults is refused.
+
+Not covered: recurrent modules, and non-default
 ``normalize_actions``/``clip_actions`` settings.
 
 Globals: nothing here changes torch's settings or draws from its global RNG.
@@ -26,9 +32,13 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+import tree
 from ray.rllib.algorithms.dqn.default_dqn_rl_module import DefaultDQNRLModule
 from ray.rllib.algorithms.ppo.default_ppo_rl_module import DefaultPPORLModule
+from ray.rllib.connectors.connector_v2 import ConnectorV2
 from ray.rllib.core import (
+    COMPONENT_ENV_RUNNER,
+    COMPONENT_ENV_TO_MODULE_CONNECTOR,
     COMPONENT_LEARNER,
     COMPONENT_LEARNER_GROUP,
     COMPONENT_RL_MODULE,
@@ -36,12 +46,20 @@ from ray.rllib.core import (
 )
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
+from ray.rllib.utils.filter import MeanStdFilter, RunningStat
 from ray.rllib.utils.spaces.space_utils import unsquash_action
 
 from pifuzz_rllib.errors import PifuzzError
 
 # Where `Algorithm.save_to_path()` puts the (learner's) single-agent RLModule.
 _MODULE_IN_ALGORITHM = Path(COMPONENT_LEARNER_GROUP, COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID)
+# ... and the env runner's env-to-module connector pipeline.
+_ENV_TO_MODULE_IN_ALGORITHM = Path(COMPONENT_ENV_RUNNER, COMPONENT_ENV_TO_MODULE_CONNECTOR)
+# The connectors of RLlib's default env-to-module pipeline: none changes an observation's values.
+_DEFAULT_ENV_TO_MODULE = frozenset({
+    "AddObservationsFromEpisodesToBatch", "AddTimeDimToBatchAndZeroPad", "AddStatesFromEpisodesToBatch",
+    "AgentToModuleMapping", "BatchIndividualItems", "NumpyToTensor",
+})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +69,7 @@ class PolicySnapshot:
     spec: RLModuleSpec  # picklable; builds an inference-only module
     state: dict  # module.get_state() of the inference module: numpy arrays
     algorithm: str  # "PPO" or "DQN": decides how actions are read
+    obs_filter: dict | None = None  # RLlib MeanStdFilter connector state (agent None's), if the runners filter
 
 
 def _one_line(text: str) -> str:
@@ -65,12 +84,30 @@ def _algorithm_of(module: RLModule) -> str:
     raise PifuzzError(f"RLModule {type(module).__name__}: only PPO and DQN modules are supported")
 
 
-def _snapshot_of(module: RLModule) -> PolicySnapshot:
+def _snapshot_of(module: RLModule, obs_filter: dict | None = None) -> PolicySnapshot:
     """The inference-only part of a module; the spec comes from the module's constructor arguments."""
     _, kwargs = module.get_ctor_args_and_kwargs()
     spec = RLModuleSpec(module_class=type(module), **{**kwargs, "inference_only": True})
     state = module.get_state(inference_only=True)
-    return PolicySnapshot(spec=spec, state=state, algorithm=_algorithm_of(module))
+    return PolicySnapshot(spec=spec, state=state, algorithm=_algorithm_of(module), obs_filter=obs_filter)
+
+
+def _obs_filter_of(names: list[str], states: dict, where: str) -> dict | None:
+    """The MeanStdFilter state in an env-to-module pipeline (connector names, their states), or None."""
+    unknown = sorted(set(names) - _DEFAULT_ENV_TO_MODULE - {"MeanStdFilter"})
+    if unknown:
+        raise PifuzzError(f"{where}: env-to-module connector(s) {unknown} are not supported; only MeanStdFilter is")
+    if "MeanStdFilter" not in names:
+        return None
+    return states["MeanStdFilter"][None]
+
+
+def _mean_std_filter(state: dict) -> MeanStdFilter:
+    """RLlib's filter object with the connector's running stats (as ``MeanStdFilter.set_state`` builds it)."""
+    f = MeanStdFilter(state["shape"], demean=state["de_mean_to_zero"], destd=state["de_std_to_one"],
+                      clip=state["clip_by_value"])
+    f.running_stats = tree.unflatten_as(f.shape, [RunningStat.from_state(r) for r in state["running_stats"]])
+    return f
 
 
 def snapshot_from_algorithm(algo) -> PolicySnapshot:
@@ -82,7 +119,11 @@ def snapshot_from_algorithm(algo) -> PolicySnapshot:
     module = algo.get_module(DEFAULT_MODULE_ID)
     if module is None:
         raise PifuzzError(f"algorithm {type(algo).__name__} has no module {DEFAULT_MODULE_ID!r}")
-    return _snapshot_of(module)
+    runner = algo.env_runner
+    pipeline = runner._env_to_module  # the local runner's pipeline object; its state is the public get_state()
+    states = runner.get_state(components=COMPONENT_ENV_TO_MODULE_CONNECTOR)[COMPONENT_ENV_TO_MODULE_CONNECTOR]
+    names = [type(c).__name__ for c in pipeline.connectors]
+    return _snapshot_of(module, _obs_filter_of(names, states, f"algorithm {type(algo).__name__}"))
 
 
 def _module_dir(path: Path) -> Path:
@@ -93,8 +134,18 @@ def _module_dir(path: Path) -> Path:
     return path
 
 
-def _check_spaces(path, module: RLModule, observation_space, action_space) -> None:
+def _filtered_space(observation_space: gym.spaces.Box, obs_filter: dict) -> gym.spaces.Box:
+    """What RLlib's MeanStdFilter connector makes of the env's observation space (the module's input)."""
+    clip = obs_filter["clip_by_value"]
+    if not clip:
+        return observation_space
+    return gym.spaces.Box(-clip, clip, shape=observation_space.shape, dtype=observation_space.dtype)
+
+
+def _check_spaces(path, module: RLModule, observation_space, action_space, obs_filter: dict | None) -> None:
     built = (module.observation_space, module.action_space)
+    if observation_space is not None and obs_filter is not None:
+        observation_space = _filtered_space(observation_space, obs_filter)
     wanted = (
         module.observation_space if observation_space is None else observation_space,
         module.action_space if action_space is None else action_space,
@@ -113,16 +164,24 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
     """The policy in an Algorithm checkpoint (``algo.save_to_path()``) or an RLModule checkpoint dir.
 
     If spaces are given, they must equal the ones the module was built for.
+    An Algorithm checkpoint also gives the env runner's MeanStdFilter stats,
+    if it filtered observations; a bare RLModule checkpoint holds none.
     Every failure is a one-line :class:`PifuzzError` naming ``path``.
     """
     if not Path(path).exists():
         raise PifuzzError(f"{path}: checkpoint not found")
+    connectors = Path(path) / _ENV_TO_MODULE_IN_ALGORITHM
     try:
         module = RLModule.from_checkpoint(str(_module_dir(Path(path)).resolve()))
+        pipeline = ConnectorV2.from_checkpoint(str(connectors.resolve())) if connectors.is_dir() else None
     except Exception as e:  # RLlib raises many kinds (pickle, pyarrow, torch, ValueError)
         raise PifuzzError(_one_line(f"{path}: not an RLlib checkpoint: {type(e).__name__}: {e}")) from None
-    _check_spaces(path, module, observation_space, action_space)
-    return _snapshot_of(module)
+    obs_filter = None
+    if pipeline is not None:
+        names = [type(c).__name__ for c in pipeline.connectors]
+        obs_filter = _obs_filter_of(names, pipeline.get_state(), str(path))
+    _check_spaces(path, module, observation_space, action_space, obs_filter)
+    return _snapshot_of(module, obs_filter)
 
 
 class _SeededSampler:
@@ -172,6 +231,7 @@ def build_policy(
         raise PifuzzError(f"action space {action_space}: only Discrete and Box are supported")
     module = _build_module(snapshot)
     sampler = None if greedy else _SeededSampler(seed)
+    obs_filter = None if snapshot.obs_filter is None else _mean_std_filter(snapshot.obs_filter)
 
     def module_actions(obs: torch.Tensor) -> torch.Tensor:
         out = module.forward_inference({Columns.OBS: obs})
@@ -185,8 +245,11 @@ def build_policy(
         return sampler.sample(module.get_exploration_action_dist_cls().from_logits(inputs))
 
     def policy(obs_batch: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs_batch, dtype=np.float32)
+        if obs_filter is not None:  # frozen: the oracle does not update the training stats
+            obs = obs_filter(obs, update=False)
         with torch.no_grad():
-            actions = module_actions(torch.from_numpy(np.asarray(obs_batch, dtype=np.float32))).numpy()
+            actions = module_actions(torch.from_numpy(obs)).numpy()
         if isinstance(action_space, gym.spaces.Discrete):
             return actions.astype(np.int64)
         return np.asarray(unsquash_action(actions, action_space), dtype=np.float32)

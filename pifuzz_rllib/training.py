@@ -115,6 +115,13 @@ def register_training_env(domain: Domain, seed: int) -> str:
     return env_name(domain)
 
 
+def mean_std_filter(env=None, spaces=None, device=None):
+    """RLlib's running mean/std observation filter, as an env-to-module connector (``train.mean_std_filter``)."""
+    from ray.rllib.connectors.env_to_module import MeanStdFilter
+
+    return MeanStdFilter()
+
+
 def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
     """The RLlib AlgorithmConfig of ``run.train``: explicit resources, our callbacks, the run's seed.
 
@@ -130,6 +137,8 @@ def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
     # its batch dropped, so the iteration trains on fewer steps and the run no longer follows its seed.
     config = config.env_runners(num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner,
                                 sample_timeout_s=None)
+    if t.mean_std_filter:
+        config = config.env_runners(env_to_module_connector=mean_std_filter)
     config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)
     try:
         config = config.training(**t.hyperparameters).rl_module(model_config=dict(t.model))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 
 import gymnasium as gym
@@ -174,3 +175,94 @@ def test_checkpoint_on_other_spaces_is_a_one_line_error(ppo_cartpole, tmp_path):
     message = str(err.value)
     assert str(tmp_path) in message and "\n" not in message
     assert "(4,)" in message and "(24,)" in message
+
+
+@pytest.fixture(scope="module")
+def ppo_pendulum_filtered(ray_session):
+    """PPO whose env runner normalises observations with RLlib's MeanStdFilter (stats from one iteration)."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    from pifuzz_rllib.training import mean_std_filter
+
+    config = (
+        PPOConfig()
+        .environment("Pendulum-v1")
+        .env_runners(num_env_runners=0, env_to_module_connector=mean_std_filter)
+        .rl_module(model_config={"fcnet_hiddens": [16, 16]})
+        .training(train_batch_size_per_learner=64, minibatch_size=32, num_epochs=1)
+    )
+    algo = config.build_algo()
+    algo.train()
+    yield algo
+    algo.stop()
+
+
+def _rllib_filtered(algo, obs: np.ndarray) -> np.ndarray:
+    """``obs`` through the runner's own MeanStdFilter connector, frozen."""
+    (connector,) = [c for c in algo.env_runner._env_to_module.connectors if type(c).__name__ == "MeanStdFilter"]
+    return connector._filters[None](obs, update=False)
+
+
+def test_filtered_policy_normalises_observations_as_the_runner_does(ppo_pendulum_filtered):
+    from ray.rllib.utils.spaces.space_utils import unsquash_action
+
+    algo = ppo_pendulum_filtered
+    space = algo.get_module().action_space
+    snapshot = snapshot_from_algorithm(algo)
+    assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 64
+    obs = _obs(gym.spaces.Box(-1, 1, (3,))) * 2
+    normalised = _rllib_filtered(algo, obs)
+    assert not np.allclose(normalised, obs)
+    mean = _forward(algo, normalised)[Columns.ACTION_DIST_INPUTS].numpy()[:, :1]
+    actions = build_policy(pickle.loads(pickle.dumps(snapshot)), space)(obs)
+    np.testing.assert_array_equal(actions, np.asarray(unsquash_action(mean, space), dtype=np.float32))
+    unfiltered = dataclasses.replace(snapshot, obs_filter=None)
+    assert not np.allclose(build_policy(unfiltered, space)(obs), actions)
+
+
+def test_filtered_policy_keeps_its_stats_frozen(ppo_pendulum_filtered):
+    algo = ppo_pendulum_filtered
+    snapshot = snapshot_from_algorithm(algo)
+    policy = build_policy(snapshot, algo.get_module().action_space)
+    obs = _obs(gym.spaces.Box(-1, 1, (3,)))
+    first = policy(obs)
+    policy(obs * 50)  # observations far from the training stats would move updated stats
+    np.testing.assert_array_equal(policy(obs), first)
+
+
+def test_filtered_checkpoint_round_trip(ppo_pendulum_filtered, tmp_path):
+    algo = ppo_pendulum_filtered
+    space = algo.get_module().action_space
+    obs = _obs(gym.spaces.Box(-1, 1, (3,))) * 2
+    algo.save_to_path(str(tmp_path))
+    env_space = gym.make("Pendulum-v1").observation_space  # the env's raw space, as the CLI passes it
+    loaded = load_checkpoint(tmp_path, env_space, space)
+    assert loaded.obs_filter is not None
+    live = build_policy(snapshot_from_algorithm(algo), space)(obs)
+    np.testing.assert_array_equal(build_policy(loaded, space)(obs), live)
+
+
+def test_unfiltered_snapshots_carry_no_filter(ppo_cartpole, dqn_cartpole, tmp_path):
+    assert snapshot_from_algorithm(ppo_cartpole).obs_filter is None
+    assert snapshot_from_algorithm(dqn_cartpole).obs_filter is None
+    dqn_cartpole.save_to_path(str(tmp_path))
+    assert load_checkpoint(tmp_path).obs_filter is None
+
+
+def test_an_unknown_observation_connector_is_refused(ray_session):
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.connectors.env_to_module import FlattenObservations
+
+    config = (
+        PPOConfig()
+        .environment("CartPole-v1")
+        .env_runners(num_env_runners=0, env_to_module_connector=lambda env, spaces=None, device=None:
+                     FlattenObservations())
+        .rl_module(model_config={"fcnet_hiddens": [8]})
+    )
+    algo = config.build_algo()
+    try:
+        with pytest.raises(PifuzzError, match="FlattenObservations.*not supported"):
+            snapshot_from_algorithm(algo)
+    finally:
+        algo.stop()

@@ -126,6 +126,26 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
     assert f"| {tests[-1].expected_reward:.2f} |" in row and f"| {tests[0].bugs}, {tests[1].bugs} |" in row
 
 
+def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tmp_path):
+    """``train.mean_std_filter``: the runners normalise observations; the oracle and checkpoints carry the stats."""
+    from pifuzz_rllib.rllib_policy import load_checkpoint
+
+    config = write_config(tmp_path, **{
+        "train.mean_std_filter": True, "train.envs_per_env_runner": 2, "oracle.runs": 2,
+        "oracle.reset_episodes": 2, "oracle.workers": 1,
+        "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
+    })
+    pool, out = tmp_path / "pool.parquet", tmp_path / "run"
+    assert main(["fuzz", "--config", str(config), "--pairs", "10", "--out", str(pool), "--quiet"]) == 0
+    assert main(["train", "--config", str(config), "--iterations", "2", "--test-frequency", "0.5",
+                 "--pool", str(pool), "--out", str(out), "--quiet"]) == 0
+    assert len(read_log(out / "test-log.parquet", load_config(config).domain.build())) == 2
+    env = load_config(config).domain.build().make_env()
+    snapshot = load_checkpoint(out / "checkpoints" / "iteration_000002" / "algorithm",
+                               env.observation_space, env.action_space)
+    assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 512  # both iterations' observations
+
+
 def test_a_sweep_whose_trial_cannot_fit_the_local_ray_is_refused(ray_session, capsys, tmp_path):
     # learner + 1 env runner + 1 oracle worker = 3 CPUs: on 2 the trial would stay pending forever
     err = one_line_error(capsys, ["sweep", "--config", str(CONFIG), "--seeds", "0", "--out", str(tmp_path / "s")])
