@@ -28,6 +28,10 @@ oracle:
 #     3.52 at the end (17 crashes);
 #   gamma 0.99 and 256x256, 100 iterations (51k env steps; 70 min): greedy 3.39-4.36, 4.23 at the end
 #     (15 crashes).
+#   ego-relative coordinates and cars behind observed, no KL penalty, value loss
+#     unclipped (--set domain.options.absolute=false domain.options.see_behind=true
+#     train.hyperparameters.use_kl_loss=false train.hyperparameters.vf_clip_param=1000000), stopped at
+#     45 iterations (23k env steps): greedy 4.39, 4.19, 4.11, 3.91 at 5k-20.5k (15-16 crashes).
 # No pifuzz train run yet.
 train:
   algorithm: PPO

@@ -126,3 +126,35 @@ def test_intersection_constants_do_not_leak_into_idm_vehicle():
     _state("intersection")
     assert (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN) == (10.0, 3.0, -5.0)
     assert (IntersectionIDMVehicle.DISTANCE_WANTED, IntersectionIDMVehicle.COMFORT_ACC_MAX) == (7, 6)
+
+
+def _intersection_scene(seed: int):
+    """A state of intersection-v0 after 3 IDLE steps from reset ``seed``."""
+    d = domains.get("intersection")
+    env = d.make_env()
+    env.reset(seed=seed)
+    for _ in range(3):
+        env.step(1)
+    return d.snapshot(env)
+
+
+def test_relative_coordinates_are_the_absolute_ones_minus_the_egos():
+    s = _intersection_scene(1)
+    absolute = domains.get("intersection")
+    relative = domains.get("intersection", absolute=False)
+    a = absolute.restore(absolute.make_env(), s).reshape(15, 7)
+    r = relative.restore(relative.make_env(), s).reshape(15, 7)
+    present = a[1:, 0] == 1
+    expected = a[1:, 1:5] - a[0, 1:5]  # x, y, vx, vy, normalised by the same ranges
+    unclipped = present[:, None] & (np.abs(expected) < 0.99)
+    assert present.sum() >= 5 and unclipped.sum() >= 15
+    assert np.allclose(r[1:, 1:5][unclipped], expected[unclipped], atol=1e-6)
+    assert np.array_equal(r[0], a[0])  # the ego's own row stays absolute
+    assert np.array_equal(r[1:, 5:], a[1:, 5:])  # headings are not shifted
+
+
+def test_see_behind_observes_and_relaxes_more_vehicles():
+    s = _intersection_scene(5)
+    ahead, behind = domains.get("intersection"), domains.get("intersection", see_behind=True)
+    assert set(ahead.observed_others(s)) < set(behind.observed_others(s))
+    assert ahead.restore(ahead.make_env(), s)[::7].sum() < behind.restore(behind.make_env(), s)[::7].sum()

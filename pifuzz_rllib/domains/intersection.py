@@ -10,7 +10,10 @@ on the *class* of the other vehicles; with the stock ``IDMVehicle`` that
 would leak into every highway env of the process. On this subclass the
 constants stay local (it defines them with the same values up front, so the
 first env behaves as every later one). The observation is the (15, 7) matrix
-flattened to 105 float32s. State records: see ``traffic``.
+flattened to 105 float32s. Options ``absolute=False`` (others' coordinates
+relative to the ego) and ``see_behind=True`` (vehicles behind the ego in its
+lane's frame are observed too) change the Kinematics observation as
+highway-env's options of those names do. State records: see ``traffic``.
 
 Relaxation (π-fuzz): ``remove`` (default 2) vehicles other than the ego are
 removed, drawn at random among the others the ego observes (its nearest 14
@@ -34,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
+from highway_env.envs.intersection_env import IntersectionEnv
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
@@ -54,8 +58,15 @@ class Intersection(TrafficDomain):
     env_id: ClassVar[str] = "intersection-v0"
     vehicle_classes: ClassVar[tuple[type, ...]] = (IntersectionIDMVehicle, MDPVehicle)
 
+    absolute: bool = True  # Kinematics: others' coordinates absolute (intersection-v0) or ego-relative
+    see_behind: bool = False  # Kinematics: also observe vehicles behind the ego in its lane's frame
+
     def _config(self) -> dict:
-        return {"other_vehicles_type": class_path(IntersectionIDMVehicle)}
+        observation = IntersectionEnv.default_config()["observation"]
+        return {
+            "other_vehicles_type": class_path(IntersectionIDMVehicle),
+            "observation": {**observation, "absolute": bool(self.absolute), "see_behind": bool(self.see_behind)},
+        }
 
 
 DOMAIN = Intersection
