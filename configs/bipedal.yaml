@@ -17,13 +17,17 @@ oracle:
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 # Measured here only without tests: `python benchmarks/learning_curve.py --config configs/bipedal.yaml
-# --iterations 250 --every 25 --episodes 10` (seed 0; the greedy policy scored every 25 iterations over
-# 10 episodes, env seeds 1000-1009; 1548 s while another run shared the cores). Greedy return -118 at
-# 102k env steps, 33 and 39 at 205k and 307k, then 154, 170, 60, 126, 156, 159 and 173 at 410k-1.03M
-# (every episode runs the full 1600 steps: it walks without falling, too slowly to reach the end).
-# RLlib's stochastic episode_return_mean ended between 48 and 153. Not solved (300): rl-zoo also
-# normalises observations and rewards and trains 5M steps. Before use_kl_loss and vf_clip_param were
-# set (an earlier session, 1.02M env steps): first positive at 635k, ending at -25.
+# --iterations 250 --every 25 --episodes 10` (seed 0, 250 iterations = 1.03M env steps, about 25 min; the
+# greedy policy, which the oracle tests, scored every 25 iterations over 10 episodes on env seeds
+# 1000-1009). Greedy return -62, -101, 234 at 102k-308k env steps, -119 and 7 at 410k and 513k, then
+# 212, 212, 182, 230 and 238 at 615k-1.03M (some episodes reach the end, some fall). RLlib's stochastic
+# episode_return_mean ended between 114 and 198. Not solved (300): rl-zoo also normalises rewards and
+# trains 5M steps. The same run with:
+#   no observation filter (train.mean_std_filter=false): greedy 126-173 from 410k on (60 at 615k),
+#     walking all 1600 steps too slowly to reach the end;
+#   lr decaying linearly to 1e-5 over the 1.03M steps: stochastic 260-268 in most iterations from 615k
+#     on, but greedy only 54-190;
+#   RLlib's default KL penalty and value-loss clip (an earlier session, no filter): ended at -25.
 # No pifuzz train run yet: a walking policy's episodes last up to 1600 steps, so one test of the
 # 1000-pair pool can run millions of env steps.
 train:
@@ -37,7 +41,8 @@ train:
   env_runners: 1
   envs_per_env_runner: 8
   model: {}            # RLlib's default MLP (256x256)
-  hyperparameters:     # rl-baselines3-zoo's BipedalWalker-v3 PPO, without its observation normalisation
+  mean_std_filter: true  # rl-zoo normalises observations (VecNormalize); RLlib's MeanStdFilter does it here
+  hyperparameters:     # rl-baselines3-zoo's BipedalWalker-v3 PPO
     train_batch_size_per_learner: 4096
     minibatch_size: 64
     num_epochs: 10
