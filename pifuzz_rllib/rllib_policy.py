@@ -92,14 +92,15 @@ def _snapshot_of(module: RLModule, obs_filter: dict | None = None) -> PolicySnap
     return PolicySnapshot(spec=spec, state=state, algorithm=_algorithm_of(module), obs_filter=obs_filter)
 
 
-def _obs_filter_of(names: list[str], states: dict, where: str) -> dict | None:
-    """The MeanStdFilter state in an env-to-module pipeline (connector names, their states), or None."""
+def _obs_filter_of(pipeline, where: str) -> dict | None:
+    """The MeanStdFilter state in an env-to-module connector pipeline, or None if it has no filter."""
+    names = [type(c).__name__ for c in pipeline.connectors]
     unknown = sorted(set(names) - _DEFAULT_ENV_TO_MODULE - {"MeanStdFilter"})
     if unknown:
         raise PifuzzError(f"{where}: env-to-module connector(s) {unknown} are not supported; only MeanStdFilter is")
     if "MeanStdFilter" not in names:
         return None
-    return states["MeanStdFilter"][None]
+    return pipeline.get_state()["MeanStdFilter"][None]
 
 
 def _mean_std_filter(state: dict) -> MeanStdFilter:
@@ -119,11 +120,9 @@ def snapshot_from_algorithm(algo) -> PolicySnapshot:
     module = algo.get_module(DEFAULT_MODULE_ID)
     if module is None:
         raise PifuzzError(f"algorithm {type(algo).__name__} has no module {DEFAULT_MODULE_ID!r}")
-    runner = algo.env_runner
-    pipeline = runner._env_to_module  # the local runner's pipeline object; its state is the public get_state()
-    states = runner.get_state(components=COMPONENT_ENV_TO_MODULE_CONNECTOR)[COMPONENT_ENV_TO_MODULE_CONNECTOR]
-    names = [type(c).__name__ for c in pipeline.connectors]
-    return _snapshot_of(module, _obs_filter_of(names, states, f"algorithm {type(algo).__name__}"))
+    # The local runner's pipeline: RLlib merges every runner's filter stats into it after each iteration.
+    pipeline = dict(algo.env_runner.get_checkpointable_components())[COMPONENT_ENV_TO_MODULE_CONNECTOR]
+    return _snapshot_of(module, _obs_filter_of(pipeline, f"algorithm {type(algo).__name__}"))
 
 
 def _module_dir(path: Path) -> Path:
@@ -176,10 +175,7 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
         pipeline = ConnectorV2.from_checkpoint(str(connectors.resolve())) if connectors.is_dir() else None
     except Exception as e:  # RLlib raises many kinds (pickle, pyarrow, torch, ValueError)
         raise PifuzzError(_one_line(f"{path}: not an RLlib checkpoint: {type(e).__name__}: {e}")) from None
-    obs_filter = None
-    if pipeline is not None:
-        names = [type(c).__name__ for c in pipeline.connectors]
-        obs_filter = _obs_filter_of(names, pipeline.get_state(), str(path))
+    obs_filter = None if pipeline is None else _obs_filter_of(pipeline, str(path))
     _check_spaces(path, module, observation_space, action_space, obs_filter)
     return _snapshot_of(module, obs_filter)
 
