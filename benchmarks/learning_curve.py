@@ -9,8 +9,12 @@ oracle tests) for ``--episodes`` episodes on env seeds 1000, 1001, ... and
 prints their mean return and mean length, and the share of episodes that
 ended in a crash (``info["crashed"]``: the traffic domains).
 
+``--constants`` scores each constant action of a Discrete action space on the
+same seeds instead, without training: the baselines a learned policy must beat.
+
     python benchmarks/learning_curve.py --config configs/intersection.yaml --iterations 100 --every 10 \
         --set train.hyperparameters.gamma=0.95
+    python benchmarks/learning_curve.py --config configs/highway.yaml --constants
 """
 
 from __future__ import annotations
@@ -45,17 +49,23 @@ def greedy_score(policy, env, episodes: int) -> tuple[float, float, int]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", required=True)
-    ap.add_argument("--iterations", type=int, required=True)
+    ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--every", type=int, default=10, help="score the greedy policy every N iterations")
     ap.add_argument("--episodes", type=int, default=30)
+    ap.add_argument("--constants", action="store_true", help="score each constant action instead; no training")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
                     help="config overrides, e.g. train.hyperparameters.gamma=0.95")
     args = ap.parse_args()
     overrides = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
     run = load_config(args.config, **overrides)
-    start_ray(num_cpus=2)
     domain = run.domain.build()
     env = domain.make_env()
+    if args.constants:
+        for action in range(env.action_space.n):
+            mean_return, mean_length, crashes = greedy_score(lambda obs: np.full(len(obs), action), env, args.episodes)
+            print("action", action, round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}")
+        return
+    start_ray(num_cpus=2)
     algo = algorithm_config(run, register_training_env(domain, run.seed)).build_algo()
     start = time.perf_counter()
     print("iteration env_steps return_mean len_mean [greedy_return greedy_len crashes] seconds", flush=True)

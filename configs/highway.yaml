@@ -19,10 +19,15 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here only without tests (an RLlib-only run of this config, seed 0, stochastic return, 913 s):
-# 14.6 at 2.6k env steps, 20.0 at 5k, then 15.5-21.9 up to 20.5k (episodes of 20-28 of 30 steps).
-# It plateaus at once. No pifuzz train run yet: one test of the 1000-pair pool runs up to 10,000 episodes
-# at about 43 ms a step here.
+# Measured here only without tests: `python benchmarks/learning_curve.py --config configs/highway.yaml
+# --iterations 40 --every 10` (seed 0; the greedy policy scored every 10 iterations over 30 episodes, env
+# seeds 1000-1029; about 20 min, two runs sharing the cores): greedy 21.88, 21.33, 21.15, 21.45 at 5k-20.5k
+# env steps (1-6 crashes of 30). That is barely above a constant policy: on the same seeds (`--constants`),
+# always SLOWER scores 21.12 with no crash, always IDLE 12.41 (28 crashes), always FASTER 12.78 (26).
+# So it learned to drive slowly, not yet to drive fast (30 is the most). lunar-lander's loss settings
+# (use_kl_loss false, vf_clip_param 1e6) did worse here: 13.40-19.41 (11-21 crashes).
+# No pifuzz train run yet: one test of the 1000-pair pool runs up to 10,000 episodes at about 43 ms a
+# step here.
 train:
   algorithm: PPO
   iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)
