@@ -16,10 +16,10 @@ NAMES = ["intersection", "highway"]
 
 
 @functools.lru_cache(maxsize=None)
-def _state(name: str, remove: int = 2):
+def _state(name: str, remove: int = 2, seed: int = 0):
     d = domains.get(name, remove=remove)
     env = d.make_env()
-    env.reset(seed=0)
+    env.reset(seed=seed)
     for _ in range(3):
         env.step(1)  # IDLE: the ego keeps going, the scene stays populated
     return d, d.snapshot(env)
@@ -128,18 +128,8 @@ def test_intersection_constants_do_not_leak_into_idm_vehicle():
     assert (IntersectionIDMVehicle.DISTANCE_WANTED, IntersectionIDMVehicle.COMFORT_ACC_MAX) == (7, 6)
 
 
-def _intersection_scene(seed: int):
-    """A state of intersection-v0 after 3 IDLE steps from reset ``seed``."""
-    d = domains.get("intersection")
-    env = d.make_env()
-    env.reset(seed=seed)
-    for _ in range(3):
-        env.step(1)
-    return d.snapshot(env)
-
-
 def test_relative_coordinates_are_the_absolute_ones_minus_the_egos():
-    s = _intersection_scene(1)
+    _, s = _state("intersection", seed=1)
     absolute = domains.get("intersection")
     relative = domains.get("intersection", absolute=False)
     a = absolute.restore(absolute.make_env(), s).reshape(15, 7)
@@ -154,7 +144,7 @@ def test_relative_coordinates_are_the_absolute_ones_minus_the_egos():
 
 
 def test_see_behind_observes_and_relaxes_more_vehicles():
-    s = _intersection_scene(5)
+    _, s = _state("intersection", seed=5)
     ahead, behind = domains.get("intersection"), domains.get("intersection", see_behind=True)
     assert set(ahead.observed_others(s)) < set(behind.observed_others(s))
     assert ahead.restore(ahead.make_env(), s)[::7].sum() < behind.restore(behind.make_env(), s)[::7].sum()

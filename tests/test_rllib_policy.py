@@ -17,11 +17,11 @@ from pifuzz_rllib.rllib_policy import build_policy, load_checkpoint, snapshot_fr
 B = 16
 
 
-def _build(config_cls, env: str):
+def _build(config_cls, env: str, **env_runners):
     config = (
         config_cls()
         .environment(env)
-        .env_runners(num_env_runners=0)
+        .env_runners(num_env_runners=0, **env_runners)
         .rl_module(model_config={"fcnet_hiddens": [16, 16]})
     )
     if config_cls.__name__ == "PPOConfig":
@@ -184,14 +184,7 @@ def ppo_pendulum_filtered(ray_session):
 
     from pifuzz_rllib.training import mean_std_filter
 
-    config = (
-        PPOConfig()
-        .environment("Pendulum-v1")
-        .env_runners(num_env_runners=0, env_to_module_connector=mean_std_filter)
-        .rl_module(model_config={"fcnet_hiddens": [16, 16]})
-        .training(train_batch_size_per_learner=64, minibatch_size=32, num_epochs=1)
-    )
-    algo = config.build_algo()
+    algo = _build(PPOConfig, "Pendulum-v1", env_to_module_connector=mean_std_filter)
     algo.train()
     yield algo
     algo.stop()
@@ -253,14 +246,8 @@ def test_an_unknown_observation_connector_is_refused(ray_session):
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.connectors.env_to_module import FlattenObservations
 
-    config = (
-        PPOConfig()
-        .environment("CartPole-v1")
-        .env_runners(num_env_runners=0, env_to_module_connector=lambda env, spaces=None, device=None:
-                     FlattenObservations())
-        .rl_module(model_config={"fcnet_hiddens": [8]})
-    )
-    algo = config.build_algo()
+    algo = _build(PPOConfig, "CartPole-v1",
+                  env_to_module_connector=lambda env, spaces=None, device=None: FlattenObservations())
     try:
         with pytest.raises(PifuzzError, match="FlattenObservations.*not supported"):
             snapshot_from_algorithm(algo)
