@@ -61,6 +61,8 @@ def main() -> None:
     domain = run.domain.build()
     env = domain.make_env()
     if args.constants:
+        if not hasattr(env.action_space, "n"):
+            ap.error(f"--constants needs a Discrete action space; {run.domain.name} has {env.action_space}")
         for action in range(env.action_space.n):
             mean_return, mean_length, crashes = greedy_score(lambda obs: np.full(len(obs), action), env, args.episodes)
             print("action", action, round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}")
