@@ -32,6 +32,9 @@ oracle:
 #     unclipped (--set domain.options.absolute=false domain.options.see_behind=true
 #     train.hyperparameters.use_kl_loss=false train.hyperparameters.vf_clip_param=1000000), stopped at
 #     45 iterations (23k env steps): greedy 4.39, 4.19, 4.11, 3.91 at 5k-20.5k (15-16 crashes).
+# The task has room: the best "SLOWER for k of 0-6 steps, then FASTER" per seed, chosen in hindsight, scores
+# 7.84 (3 crashes); one k for all seeds at most 4.39 (`python benchmarks/hindsight_plans.py --config
+# configs/intersection.yaml --wait 0 --go 2`). A policy must read from the traffic when to wait.
 # No pifuzz train run yet.
 train:
   algorithm: PPO

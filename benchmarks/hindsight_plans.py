@@ -1,0 +1,53 @@
+"""How much a domain's reward leaves to learn: the best "wait, then go" plan per seed, chosen in hindsight.
+
+For each env seed 1000, 1001, ... it plays the open-loop plans "action
+``--wait`` for k steps, then ``--go`` until the episode ends" for k = 0 ..
+``--max-wait`` and keeps the best return. Their mean is an upper bound for
+this plan family only, and no policy could reach it without seeing the
+future; it shows whether waiting can pay at all. The same plans with one k for
+every seed are printed too: that is what a policy that ignores the traffic
+could get.
+
+    python benchmarks/hindsight_plans.py --config configs/intersection.yaml --wait 0 --go 2
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from pifuzz_rllib.config import load_config
+
+
+def play(env, seed: int, wait: int, k: int, go: int) -> tuple[float, bool]:
+    """(return, crashed) of "``wait`` for ``k`` steps, then ``go``" from reset ``seed``."""
+    env.reset(seed=seed)
+    total, t, done, info = 0.0, 0, False, {}
+    while not done:
+        _, reward, terminated, truncated, info = env.step(wait if t < k else go)
+        total, t, done = total + reward, t + 1, terminated or truncated
+    return total, bool(info.get("crashed", False))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--wait", type=int, required=True, help="the action played while waiting")
+    ap.add_argument("--go", type=int, required=True, help="the action played afterwards")
+    ap.add_argument("--max-wait", type=int, default=6)
+    ap.add_argument("--episodes", type=int, default=30)
+    args = ap.parse_args()
+    env = load_config(args.config).domain.build().make_env()
+    seeds = range(1000, 1000 + args.episodes)
+    # results[k][i]: plan k on seed i
+    results = [[play(env, s, args.wait, k, args.go) for s in seeds] for k in range(args.max_wait + 1)]
+    for k, row in enumerate(results):
+        print(f"wait {k} for every seed: {np.mean([r for r, _ in row]):.2f}, {sum(c for _, c in row)} crashes")
+    best = [max((results[k][i] for k in range(len(results))), key=lambda rc: rc[0]) for i in range(len(seeds))]
+    print(f"best wait per seed (hindsight): {np.mean([r for r, _ in best]):.2f}, "
+          f"{sum(c for _, c in best)} crashes of {len(seeds)}")
+
+
+if __name__ == "__main__":
+    main()
