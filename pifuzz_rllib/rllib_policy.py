@@ -141,7 +141,9 @@ def _filtered_space(observation_space: gym.spaces.Box, obs_filter: dict) -> gym.
     return gym.spaces.Box(-clip, clip, shape=observation_space.shape, dtype=observation_space.dtype)
 
 
-def _check_spaces(path, module: RLModule, observation_space, action_space, obs_filter: dict | None) -> None:
+def _check_spaces(
+    path, module: RLModule, observation_space, action_space, obs_filter: dict | None, bare: bool
+) -> None:
     built = (module.observation_space, module.action_space)
     if observation_space is not None and obs_filter is not None:
         observation_space = _filtered_space(observation_space, obs_filter)
@@ -150,11 +152,17 @@ def _check_spaces(path, module: RLModule, observation_space, action_space, obs_f
         module.action_space if action_space is None else action_space,
     )
     if wanted != built:
+        # A bare RLModule checkpoint of a filtered run lacks the filter's stats, and with them its output space.
+        hint = (
+            "; if the run filtered observations (train.mean_std_filter), load its Algorithm checkpoint"
+            if bare and wanted[0] != built[0]
+            else ""
+        )
         raise PifuzzError(
             _one_line(
                 f"{path}: the checkpoint's module was built for observation space {built[0]} and "
                 f"action space {built[1]}, but the environment has observation space {wanted[0]} "
-                f"and action space {wanted[1]}"
+                f"and action space {wanted[1]}{hint}"
             )
         )
 
@@ -176,7 +184,7 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
     except Exception as e:  # RLlib raises many kinds (pickle, pyarrow, torch, ValueError)
         raise PifuzzError(_one_line(f"{path}: not an RLlib checkpoint: {type(e).__name__}: {e}")) from None
     obs_filter = None if pipeline is None else _obs_filter_of(pipeline, str(path))
-    _check_spaces(path, module, observation_space, action_space, obs_filter)
+    _check_spaces(path, module, observation_space, action_space, obs_filter, bare=pipeline is None)
     return _snapshot_of(module, obs_filter)
 
 

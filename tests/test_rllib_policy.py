@@ -175,6 +175,7 @@ def test_checkpoint_on_other_spaces_is_a_one_line_error(ppo_cartpole, tmp_path):
     message = str(err.value)
     assert str(tmp_path) in message and "\n" not in message
     assert "(4,)" in message and "(24,)" in message
+    assert "Algorithm checkpoint" not in message  # it is one; the filter hint is for bare modules
 
 
 @pytest.fixture(scope="module")
@@ -233,6 +234,16 @@ def test_filtered_checkpoint_round_trip(ppo_pendulum_filtered, tmp_path):
     assert loaded.obs_filter is not None
     live = build_policy(snapshot_from_algorithm(algo), space)(obs)
     np.testing.assert_array_equal(build_policy(loaded, space)(obs), live)
+
+
+def test_bare_module_of_a_filtered_run_points_to_the_algorithm_checkpoint(ppo_pendulum_filtered, tmp_path):
+    algo = ppo_pendulum_filtered
+    algo.save_to_path(str(tmp_path))
+    env_space = gym.make("Pendulum-v1").observation_space
+    module_dir = tmp_path / "learner_group" / "learner" / "rl_module" / "default_policy"
+    with pytest.raises(PifuzzError, match="load its Algorithm checkpoint") as err:
+        load_checkpoint(module_dir, env_space, algo.get_module().action_space)
+    assert "\n" not in str(err.value)
 
 
 def test_unfiltered_snapshots_carry_no_filter(ppo_cartpole, dqn_cartpole, tmp_path):
