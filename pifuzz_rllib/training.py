@@ -140,8 +140,15 @@ def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
     if t.mean_std_filter:
         config = config.env_runners(env_to_module_connector=mean_std_filter)
     config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)
+    if t.ego_attention is not None:
+        from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+        from pifuzz_rllib.attention import EgoAttentionPPOModule
+
+        config = config.rl_module(rl_module_spec=RLModuleSpec(module_class=EgoAttentionPPOModule))
+    model = dict(t.model) | ({"ego_attention": t.ego_attention.model_dump()} if t.ego_attention else {})
     try:
-        config = config.training(**t.hyperparameters).rl_module(model_config=dict(t.model))
+        config = config.training(**t.hyperparameters).rl_module(model_config=model)
     except (TypeError, ValueError) as e:
         raise PifuzzError(f"train.hyperparameters / train.model: {' '.join(str(e).split())}") from None
     return config
