@@ -32,6 +32,13 @@ oracle:
 #     unclipped (--set domain.options.absolute=false domain.options.see_behind=true
 #     train.hyperparameters.use_kl_loss=false train.hyperparameters.vf_clip_param=1000000), stopped at
 #     45 iterations (23k env steps): greedy 4.39, 4.19, 4.11, 3.91 at 5k-20.5k (15-16 crashes).
+#   the same with 2 env runners (--set ... train.env_runners=2 train.envs_per_env_runner=2; about 21 s an
+#     iteration), stopped at 80 of 200 iterations (41k env steps): greedy 4.26, 4.29, 3.90, 4.00 (15-16 crashes);
+#   the same with the ego-attention encoder (... 'train.ego_attention={"features": 7}'
+#     train.model.fcnet_hiddens=[64,64] train.model.head_fcnet_hiddens=[64]), stopped at 126 iterations
+#     (65k env steps): greedy 4.39 at 10k-41k and 61k (exactly always FASTER), 4.28 at 51k (13 crashes).
+#   In these two runs RLlib's stochastic training return swung between 2.5 and 6.2 from iteration to
+#     iteration (mean 4.2 MLP, 4.4 attention): sampled actions sometimes beat full speed, the greedy policy not.
 # The task has room: the best "SLOWER for k of 0-6 steps, then FASTER" per seed, chosen in hindsight, scores
 # 7.84 (3 crashes); one k for all seeds at most 4.39 (`python benchmarks/hindsight_plans.py --config
 # configs/intersection.yaml --wait 0 --go 2`). A policy must read from the traffic when to wait.
