@@ -7,7 +7,9 @@ steps, RLlib's ``episode_return_mean`` (stochastic actions) and mean episode
 length. Every ``--every`` iterations it also plays the greedy policy (what the
 oracle tests) for ``--episodes`` episodes on env seeds 1000, 1001, ... and
 prints their mean return and mean length, and the share of episodes that
-ended in a crash (``info["crashed"]``: the traffic domains).
+ended in a crash (``info["crashed"]``: the traffic domains). With
+``--stochastic`` it also plays the policy's sampled actions (what
+``pifuzz test --stochastic`` tests; seeded by the run seed) on the same seeds.
 
 ``--constants`` scores each constant action of a Discrete action space on the
 same seeds instead, without training: the baselines a learned policy must beat.
@@ -31,7 +33,7 @@ from pifuzz_rllib.rllib_policy import build_policy, snapshot_from_algorithm
 from pifuzz_rllib.training import algorithm_config, register_training_env
 
 
-def greedy_score(policy, env, episodes: int) -> tuple[float, float, int]:
+def score(policy, env, episodes: int) -> tuple[float, float, int]:
     """(mean return, mean length, crashes) of ``policy`` over ``episodes`` episodes on seeds 1000, 1001, ..."""
     returns, lengths, crashes = [], [], 0
     for episode in range(episodes):
@@ -53,6 +55,7 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=10, help="score the greedy policy every N iterations")
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--constants", action="store_true", help="score each constant action instead; no training")
+    ap.add_argument("--stochastic", action="store_true", help="also score the sampled policy on the same seeds")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
                     help="config overrides, e.g. train.hyperparameters.gamma=0.95")
     args = ap.parse_args()
@@ -64,21 +67,23 @@ def main() -> None:
         if not hasattr(env.action_space, "n"):
             ap.error(f"--constants needs a Discrete action space; {run.domain.name} has {env.action_space}")
         for action in range(env.action_space.n):
-            mean_return, mean_length, crashes = greedy_score(lambda obs: np.full(len(obs), action), env, args.episodes)
+            mean_return, mean_length, crashes = score(lambda obs: np.full(len(obs), action), env, args.episodes)
             print("action", action, round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}")
         return
     start_ray(num_cpus=2)
     algo = algorithm_config(run, register_training_env(domain, run.seed)).build_algo()
     start = time.perf_counter()
-    print("iteration env_steps return_mean len_mean [greedy_return greedy_len crashes] seconds", flush=True)
+    print("iteration env_steps return_mean len_mean [greedy_return greedy_len crashes [sampled ...]] seconds", flush=True)
     for i in range(1, args.iterations + 1):
         runners = algo.train().get("env_runners", {})
         line = [i, runners.get("num_env_steps_sampled_lifetime"), round(runners.get("episode_return_mean", np.nan), 3),
                 round(runners.get("episode_len_mean", np.nan), 1)]
         if i % args.every == 0 or i == args.iterations:
-            policy = build_policy(snapshot_from_algorithm(algo), env.action_space)
-            mean_return, mean_length, crashes = greedy_score(policy, env, args.episodes)
-            line += ["greedy", round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}"]
+            snapshot = snapshot_from_algorithm(algo)
+            for label, greedy in [("greedy", True)] + [("sampled", False)] * args.stochastic:
+                policy = build_policy(snapshot, env.action_space, greedy=greedy, seed=run.seed)
+                mean_return, mean_length, crashes = score(policy, env, args.episodes)
+                line += [label, round(mean_return, 2), round(mean_length, 1), f"{crashes}/{args.episodes}"]
         print(*line, round(time.perf_counter() - start), flush=True)
     algo.stop()
 
