@@ -38,7 +38,9 @@ oracle:
 #     train.model.fcnet_hiddens=[64,64] train.model.head_fcnet_hiddens=[64]), stopped at 126 iterations
 #     (65k env steps): greedy 4.39 at 10k-41k and 61k (exactly always FASTER), 4.28 at 51k (13 crashes).
 #   In these two runs RLlib's stochastic training return swung between 2.5 and 6.2 from iteration to
-#     iteration (mean 4.2 MLP, 4.4 attention): sampled actions sometimes beat full speed, the greedy policy not.
+#     iteration (mean 4.2 MLP, 4.4 attention; other env seeds, about 70 episodes an iteration). On the scoring
+#     seeds the sampled policy does worse than the greedy one: this config with 2 env runners, 40 iterations,
+#     `--stochastic`: greedy 4.08, 4.51, 3.83, 3.73, sampled 3.12, 4.05, 3.60, 3.43 at 5k-20.5k env steps.
 # The task has room: the best "SLOWER for k of 0-6 steps, then FASTER" per seed, chosen in hindsight, scores
 # 7.84 (3 crashes); one k for all seeds at most 4.39 (`python benchmarks/hindsight_plans.py --config
 # configs/intersection.yaml --wait 0 --go 2`). A policy must read from the traffic when to wait.
