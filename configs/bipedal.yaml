@@ -21,8 +21,9 @@ oracle:
 # greedy policy, which the oracle tests, scored every 25 iterations over 10 episodes on env seeds
 # 1000-1009). Greedy return -62, -101, 234 at 102k-308k env steps, -119 and 7 at 410k and 513k, then
 # 212, 212, 182, 230 and 238 at 615k-1.03M (some episodes reach the end, some fall). RLlib's stochastic
-# episode_return_mean ended between 114 and 198. Not solved (300): rl-zoo also normalises rewards and
-# trains 5M steps. The same run with:
+# episode_return_mean ended between 114 and 198. Not solved (300), but at the reference PPO's level:
+# rl-baselines3-zoo's PPO (5M steps, observations and rewards normalised) scores 213 +- 129 with its
+# deterministic policy (its benchmark.md); 300 is reached there by SAC and TD3. The same run with:
 #   no observation filter (train.mean_std_filter=false): greedy 126-173 from 410k on (60 at 615k),
 #     walking all 1600 steps too slowly to reach the end;
 #   lr decaying linearly to 1e-5 over the 1.03M steps: stochastic 260-268 in most iterations from 615k

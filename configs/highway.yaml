@@ -29,7 +29,8 @@ oracle:
 # With the ego-attention encoder (--iterations 80 --set train.env_runners=2 train.envs_per_env_runner=2
 # 'train.ego_attention={"features": 5}' train.model.fcnet_hiddens=[64,64] train.model.head_fcnet_hiddens=[64]):
 # greedy 21.12, 21.12 (always SLOWER), 12.78 (always FASTER), 21.17, 21.54, 21.61, 21.39, 21.43 at 5k-41k env
-# steps (0-26 crashes of 30): no better than the MLP at twice its budget.
+# steps (0-26 crashes of 30): no better than the MLP at twice its budget. HighwayEnv's maintainer
+# on PPO here (issue #441): it "mostly stays alive but does not drive very aggressively".
 # No pifuzz train run yet: one test of the 1000-pair pool runs up to 10,000 episodes at about 43 ms a
 # step here.
 train:

@@ -41,6 +41,18 @@ oracle:
 #     iteration (mean 4.2 MLP, 4.4 attention; other env seeds, about 70 episodes an iteration). On the scoring
 #     seeds the sampled policy does worse than the greedy one: this config with 2 env runners, 40 iterations,
 #     `--stochastic`: greedy 4.08, 4.51, 3.83, 3.73, sampled 3.12, 4.05, 3.60, 3.43 at 5k-20.5k env steps.
+#   DQN with the ego-attention encoder, as rl-agents trains it on intersection-v0 (gamma 0.95, double Q,
+#     batch 64, one update per env step, target every 512 steps, replay 15k, epsilon 1 -> 0.05 with tau
+#     15k approximated piecewise-linearly; --iterations 60 --every 5 --set 'train.algorithm="DQN"'
+#     train.env_runners=2 train.envs_per_env_runner=2 'train.ego_attention={"features": 7}'
+#     'train.model={"fcnet_hiddens": [64, 64], "head_fcnet_hiddens": [64]}' 'train.hyperparameters={"lr":
+#     0.0005, "gamma": 0.95, "train_batch_size_per_learner": 64, "n_step": 1, "double_q": true, "dueling":
+#     false, "target_network_update_freq": 512, "num_steps_sampled_before_learning_starts": 1000,
+#     "epsilon": [[0, 1.0], [15000, 0.4], [30000, 0.18], [45000, 0.1], [60000, 0.07]],
+#     "replay_buffer_config": {"type": "EpisodeReplayBuffer", "capacity": 15000}, "training_intensity": 64}';
+#     91 min, about 7000 episodes): greedy 4.39, 4.39, 4.96, 4.85, 4.37, 4.52, 3.98, 5.25, 4.72, 4.52,
+#     4.41, 4.15 at 5k-60k env steps (12-16 crashes of 30). rl-agents' runs of this agent move the mean
+#     training return from about 2 to about 6 in 4000 episodes (rl-agents issue #112); not reached here.
 # The task has room: the best "SLOWER for k of 0-6 steps, then FASTER" per seed, chosen in hindsight, scores
 # 7.84 (3 crashes); one k for all seeds at most 4.39 (`python benchmarks/hindsight_plans.py --config
 # configs/intersection.yaml --wait 0 --go 2`). A policy must read from the traffic when to wait.

@@ -1,18 +1,20 @@
-"""Ego-attention PPO RLModule for highway-env's Kinematics observations (``train.ego_attention``).
+"""Ego-attention PPO and DQN RLModules for highway-env's Kinematics observations (``train.ego_attention``).
 
 The architecture of Leurent & Mercat, "Social Attention for Autonomous
 Decision-Making in Dense Traffic" (2019), as rl-agents configures it for
 intersection-v0: every vehicle's feature row (the ego first) goes through a
 shared embedding MLP; the ego's embedding queries all present vehicles with
 multi-head attention (``torch.nn.MultiheadAttention``); the result, averaged
-with the ego's embedding, is the latent that RLlib's PPO heads read. An MLP
+with the ego's embedding, is the latent that RLlib's heads read. An MLP
 sees a fixed slot order and must learn every slot's role; attention is
 invariant to the order of the other vehicles.
 
-It is RLlib's ``DefaultPPOTorchRLModule`` with the encoder swapped, laid out
-as RLlib's actor-critic encoders are (``encoder.actor_encoder`` and
-``encoder.critic_encoder``), so inference-only modules, weight sync,
-checkpoints and the oracle's policies work unchanged. The flat observation is
+Each is RLlib's default module with the encoder swapped: PPO's laid out as
+RLlib's actor-critic encoders are (``encoder.actor_encoder`` and
+``encoder.critic_encoder``), DQN's one encoder that RLlib's target network
+copies (rl-agents trains DQN with it on intersection-v0). So inference-only
+modules, weight sync, target networks, checkpoints and the oracle's policies
+work unchanged. The flat observation is
 reshaped to (vehicles, features); a vehicle whose first feature (highway-env's
 ``presence``) is below 0.5 is masked out, the ego never.
 """
@@ -20,6 +22,7 @@ reshaped to (vehicles, features); a vehicle whose first feature (highway-env's
 from __future__ import annotations
 
 import torch
+from ray.rllib.algorithms.dqn.torch.default_dqn_torch_rl_module import DefaultDQNTorchRLModule
 from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.models.base import ACTOR, CRITIC, ENCODER_OUT
@@ -81,17 +84,25 @@ class _ActorCriticEgoAttention(nn.Module):
         return {ENCODER_OUT: out}
 
 
+def _attention_options(module) -> dict:
+    """EgoAttention's arguments from ``model_config["ego_attention"]``, its output sized for RLlib's heads."""
+    options = module.model_config["ego_attention"]
+    return {"features": options["features"], "embed": options["embed"], "heads": options["heads"],
+            "out_dim": module.catalog.latent_dims[0]}
+
+
 class EgoAttentionPPOModule(DefaultPPOTorchRLModule):
     """PPO with ego-attention encoders; ``model_config["ego_attention"]`` = {features, embed, heads}."""
 
     def setup(self):
         super().setup()  # RLlib's heads, sized for the catalog's latent (fcnet_hiddens[-1])
-        options = self.model_config["ego_attention"]
-        self.encoder = _ActorCriticEgoAttention(
-            shared=bool(self.model_config.get("vf_share_layers")),
-            inference_only=self.inference_only,
-            features=options["features"],
-            embed=options["embed"],
-            heads=options["heads"],
-            out_dim=self.catalog.latent_dims[0],
-        )
+        self.encoder = _ActorCriticEgoAttention(shared=bool(self.model_config.get("vf_share_layers")),
+                                                inference_only=self.inference_only, **_attention_options(self))
+
+
+class EgoAttentionDQNModule(DefaultDQNTorchRLModule):
+    """DQN with an ego-attention encoder under RLlib's Q (and dueling value) heads."""
+
+    def setup(self):
+        super().setup()  # RLlib's heads, sized for the catalog's latent (fcnet_hiddens[-1])
+        self.encoder = _Branch(**_attention_options(self))

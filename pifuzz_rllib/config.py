@@ -81,7 +81,7 @@ class OracleConfig(_Strict):
 
 
 class EgoAttentionConfig(_Strict):
-    """An ego-attention encoder over highway-env's Kinematics rows (``pifuzz_rllib.attention``); PPO only."""
+    """An ego-attention encoder over highway-env's Kinematics rows (``pifuzz_rllib.attention``)."""
 
     features: int = Field(gt=0, description="features per vehicle row; the first must be highway-env's presence")
     embed: int = Field(64, gt=0, description="embedding and attention width (rl-agents: 64)")
@@ -108,7 +108,7 @@ class TrainConfig(_Strict):
     envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
     model: dict[str, Any] = Field(default_factory=dict, description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens")
     mean_std_filter: bool = Field(False, description="normalise observations with RLlib's MeanStdFilter connector")
-    ego_attention: EgoAttentionConfig | None = Field(None, description="PPO's encoders: ego-attention, not an MLP")
+    ego_attention: EgoAttentionConfig | None = Field(None, description="the encoders: ego-attention, not an MLP")
     hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")
     pool: str | None = Field(None, description="pair pool D (Parquet); none: fuzz one before training")
 
@@ -122,12 +122,6 @@ class TrainConfig(_Strict):
         if unknown:
             raise ValueError(f"unknown RLlib model option(s) {unknown}; see DefaultModelConfig")
         return model
-
-    @pydantic.model_validator(mode="after")
-    def _attention_is_ppo(self):
-        if self.ego_attention is not None and self.algorithm != "PPO":
-            raise ValueError(f"ego_attention is for PPO, not {self.algorithm}")
-        return self
 
     @property
     def test_every(self) -> int:
