@@ -20,7 +20,8 @@ oracle:
 # --iterations 250 --every 25 --episodes 10` (seed 0, 250 iterations = 1.03M env steps, about 25 min; the
 # greedy policy, which the oracle tests, scored every 25 iterations over 10 episodes on env seeds
 # 1000-1009). Greedy return -62, -101, 234 at 102k-308k env steps, -119 and 7 at 410k and 513k, then
-# 212, 212, 182, 230 and 238 at 615k-1.03M (some episodes reach the end, some fall). RLlib's stochastic
+# 212, 212, 182, 230 and 238 at 615k-1.03M (some episodes reach the end, some fall); a rerun in a later
+# session gave the same ten scores. RLlib's stochastic
 # episode_return_mean ended between 114 and 198. Not solved (300), but at the reference PPO's level:
 # rl-baselines3-zoo's PPO (5M steps, observations and rewards normalised) scores 213 +- 129 with its
 # deterministic policy (its benchmark.md); 300 is reached there by SAC and TD3. The same run with:
