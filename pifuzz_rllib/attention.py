@@ -86,9 +86,7 @@ class _ActorCriticEgoAttention(nn.Module):
 
 def _attention_options(module) -> dict:
     """EgoAttention's arguments from ``model_config["ego_attention"]``, its output sized for RLlib's heads."""
-    options = module.model_config["ego_attention"]
-    return {"features": options["features"], "embed": options["embed"], "heads": options["heads"],
-            "out_dim": module.catalog.latent_dims[0]}
+    return {**module.model_config["ego_attention"], "out_dim": module.catalog.latent_dims[0]}
 
 
 class EgoAttentionPPOModule(DefaultPPOTorchRLModule):

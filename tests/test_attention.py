@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from ray.rllib.algorithms.dqn.dqn_learner import QF_PREDS
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
@@ -51,7 +52,7 @@ def _logits(module, rows: np.ndarray) -> np.ndarray:
     with torch.no_grad():
         obs = torch.from_numpy(rows.reshape(len(rows), -1))
         if isinstance(module, EgoAttentionDQNModule):
-            return module.compute_q_values({Columns.OBS: obs})["qf_preds"].numpy()
+            return module.compute_q_values({Columns.OBS: obs})[QF_PREDS].numpy()
         return module.forward_inference({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS].numpy()
 
 
