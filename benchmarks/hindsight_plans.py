@@ -22,7 +22,7 @@ import argparse
 
 import numpy as np
 
-from pifuzz_rllib.config import load_config
+from learning_curve import SCORING_SEEDS, load_run  # benchmarks/
 
 
 def play(env, seed: int, wait: int, k: int, go: int, gamma: float = 1.0) -> tuple[float, bool]:
@@ -47,8 +47,8 @@ def main() -> None:
     args = ap.parse_args()
     if not 0.0 < args.gamma <= 1.0:
         ap.error(f"--gamma must be in (0, 1], got {args.gamma}")
-    env = load_config(args.config).domain.build().make_env()
-    seeds = range(1000, 1000 + args.episodes)
+    env = load_run(ap, args.config).domain.build().make_env()
+    seeds = range(SCORING_SEEDS, SCORING_SEEDS + args.episodes)
     # results[k][i]: plan k on seed i
     results = [[play(env, s, args.wait, k, args.go, args.gamma) for s in seeds] for k in range(args.max_wait + 1)]
     name = "return" if args.gamma == 1.0 else f"return discounted by {args.gamma}"

@@ -29,26 +29,55 @@ import time
 import numpy as np
 
 from pifuzz_rllib.config import load_config
+from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.ray_session import start_ray
 from pifuzz_rllib.rllib_policy import build_policy, snapshot_from_algorithm
 from pifuzz_rllib.training import algorithm_config, register_training_env
 
 
+SCORING_SEEDS = 1000  # episode i is scored from env seed 1000 + i
+
+
+def play(policy, env, seed: int) -> tuple[float, int, bool]:
+    """(return, length, crashed) of one episode of ``policy`` (a batch of observations -> actions) from
+    reset ``seed``."""
+    obs, _ = env.reset(seed=seed)
+    done, total, steps, info = False, 0.0, 0, {}
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(policy(obs[None])[0])
+        total, steps, done = total + reward, steps + 1, terminated or truncated
+    return total, steps, bool(info.get("crashed", False))
+
+
 def score(policy, env, episodes: int) -> tuple[float, float, float, int]:
     """(mean return, its standard error, mean length, crashes) of ``policy`` over ``episodes`` episodes on
     seeds 1000, 1001, ..."""
-    returns, lengths, crashes = [], [], 0
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=1000 + episode)
-        done, total, steps, info = False, 0.0, 0, {}
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(policy(obs[None])[0])
-            total, steps, done = total + reward, steps + 1, terminated or truncated
-        returns.append(total)
-        lengths.append(steps)
-        crashes += bool(info.get("crashed", False))
+    returns, lengths, crashed = zip(*(play(policy, env, SCORING_SEEDS + i) for i in range(episodes)))
+    crashes = sum(crashed)
     sem = float(np.std(returns, ddof=1) / np.sqrt(episodes)) if episodes > 1 else np.nan
     return float(np.mean(returns)), sem, float(np.mean(lengths)), crashes
+
+
+def overrides(items: list[str] | tuple[str, ...]) -> dict:
+    """``--set KEY=JSON ...`` as ``load_config``'s overrides."""
+    settings = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise PifuzzError(f"--set {item!r}: expected KEY=JSON")
+        try:
+            settings[key] = json.loads(value)
+        except json.JSONDecodeError as e:
+            raise PifuzzError(f"--set {item!r}: the value is not JSON ({e.msg})") from None
+    return settings
+
+
+def load_run(ap: argparse.ArgumentParser, config: str, items: list[str] | tuple[str, ...] = ()):
+    """The run config with ``--set`` overrides; bad input exits with one line (code 2)."""
+    try:
+        return load_config(config, **overrides(items))
+    except PifuzzError as e:
+        ap.exit(2, f"{ap.prog}: {e}\n")
 
 
 def main() -> None:
@@ -62,8 +91,7 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
                     help="config overrides, e.g. train.hyperparameters.gamma=0.95")
     args = ap.parse_args()
-    overrides = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
-    run = load_config(args.config, **overrides)
+    run = load_run(ap, args.config, args.set)
     domain = run.domain.build()
     env = domain.make_env()
     if args.constants:

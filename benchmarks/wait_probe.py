@@ -17,7 +17,7 @@ and a learner that settles on always "go" failed to find it; if not, a single
 observation does not show it.
 
     python benchmarks/wait_probe.py --config configs/intersection.yaml --wait 0 --go 2 --episodes 1000 \
-        --data wait-advantages.parquet
+        --data wait-advantages.parquet [--set domain.options.observe_intentions=true]
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from pifuzz_rllib.config import load_config
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import read_parquet, write_parquet
 
-from learning_curve import score  # benchmarks/: the scoring seeds every learning run here is scored on
+from learning_curve import load_run, overrides, score  # benchmarks/: the scoring seeds every learning run here is scored on
 
 # --data: the advantages collected, so the fit can be redone without the rollouts
 DATA_SCHEMA = pa.schema([("episode", pa.int64()), ("observation", pa.list_(pa.float32())),
@@ -58,15 +58,16 @@ def play_out(env, obs, first: int, then: int) -> tuple[float, bool]:
 
 
 @lru_cache(maxsize=1)
-def domain_and_env(config: str):
-    """The config's domain and one env of it, made once per process."""
-    domain = load_config(config).domain.build()
+def domain_and_env(config: str, settings: tuple[str, ...] = ()):
+    """The config's domain (with ``--set`` overrides) and one env of it, made once per process."""
+    domain = load_config(config, **overrides(list(settings))).domain.build()
     return domain, domain.make_env()
 
 
-def advantages(config: str, wait: int, go: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def advantages(config: str, settings: tuple[str, ...], wait: int, go: int,
+               seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(observations, A) at every step of the "go" episode from reset ``seed``."""
-    domain, env = domain_and_env(config)
+    domain, env = domain_and_env(config, settings)
     obs, _ = env.reset(seed=seed)
     states, observations, rewards, done = [], [], [], False
     while not done:
@@ -142,9 +143,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="the MLP's seed")
     ap.add_argument("--data", help="Parquet file of the advantages: read if it exists, else written")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                    help="config overrides, e.g. domain.options.observe_intentions=true")
     args = ap.parse_args()
     if args.episodes < 10 or args.score_episodes < 2:
         ap.error("--episodes must be at least 10 and --score-episodes at least 2")
+    load_run(ap, args.config, args.set)  # bad input: one line, before any rollout
 
     if args.data and Path(args.data).exists():
         try:
@@ -157,7 +161,7 @@ def main() -> None:
         print(f"read {args.data}: {len(data)} episodes (--episodes is ignored)")
     else:
         with ProcessPoolExecutor(args.workers) as pool:
-            data = list(pool.map(partial(advantages, args.config, args.wait, args.go),
+            data = list(pool.map(partial(advantages, args.config, tuple(args.set), args.wait, args.go),
                                  range(2000, 2000 + args.episodes)))
         if args.data:
             write_parquet(args.data, pa.table({
@@ -186,7 +190,7 @@ def main() -> None:
           f"(the step index alone, earlier first: {rank_auc(-steps.astype(float), y_out > 0):.3f})")
 
     improved, _, _ = fit(np.concatenate([x, x_out]), y_all, max(epochs, 10), args.seed)
-    env = domain_and_env(args.config)[1]
+    env = domain_and_env(args.config, tuple(args.set))[1]
     for name, policy in [("always go", lambda obs: np.full(len(obs), args.go)),
                          ("improved", lambda obs: np.where(predict(improved, obs.reshape(len(obs), -1)) > 0,
                                                            args.wait, args.go))]:

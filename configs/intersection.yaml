@@ -71,7 +71,12 @@ oracle:
 # FASTER, at every score from 10k to 82k env steps. And one wait from the states always FASTER visits pays on
 # 6% of them; regressed on the observation, its advantage is never predicted positive (held-out MSE 10.01
 # against 10.12 for a constant; `python benchmarks/wait_probe.py --config configs/intersection.yaml --wait 0
-# --go 2 --episodes 1000`): always FASTER is a local optimum that one-step improvement does not leave.
+# --go 2 --episodes 1000`), nor with each car's exit observed (domain.options.observe_intentions=true: 10.04),
+# and PPO as above with the exits observed also scored exactly always FASTER from 10k to 82k env steps. Yet
+# from the full state, one step of rollout improvement with a perfect model (fresh future spawns) does leave
+# it: 5.36 against 4.47 over env seeds 1000-1199, paired +0.90 ± 0.18, waiting on 1.7% of its steps
+# (`python benchmarks/rollout_policy.py --config configs/intersection.yaml --wait 0 --go 2 --rollouts 4
+# --episodes 200`). There is a gain to learn, but it lies in rare states that no learner here found.
 # No pifuzz train run yet.
 train:
   algorithm: PPO

@@ -148,3 +148,20 @@ def test_see_behind_observes_and_relaxes_more_vehicles():
     ahead, behind = domains.get("intersection"), domains.get("intersection", see_behind=True)
     assert set(ahead.observed_others(s)) < set(behind.observed_others(s))
     assert ahead.restore(ahead.make_env(), s)[::7].sum() < behind.restore(behind.make_env(), s)[::7].sum()
+
+
+def test_observe_intentions_adds_where_each_observed_vehicle_goes():
+    _, s = _state("intersection", seed=1)
+    plain_domain, intentions = domains.get("intersection"), domains.get("intersection", observe_intentions=True)
+    env = intentions.make_env()
+    obs = intentions.restore(env, s).reshape(15, 9)
+    assert np.array_equal(obs[:, :7], plain_domain.restore(plain_domain.make_env(), s).reshape(15, 7))
+    u = env.unwrapped
+    observed = [u.vehicle] + [u.road.vehicles[i] for i in intentions.observed_others(s)]
+    expected = np.array([v.destination_direction for v in observed], dtype=np.float32)
+    present = obs[:, 0] == 1
+    assert present.sum() == len(observed) >= 5
+    rows = obs[present, 7:]
+    assert np.allclose(np.linalg.norm(rows, axis=1), 1.0, atol=1e-5)  # unit vectors, not the zeros of "off"
+    assert np.allclose(rows[np.lexsort(rows.T)], expected[np.lexsort(expected.T)], atol=1e-6)
+    assert np.all(obs[~present] == 0)

@@ -13,7 +13,11 @@ first env behaves as every later one). The observation is the (15, 7) matrix
 flattened to 105 float32s. Options ``absolute=False`` (others' coordinates
 relative to the ego) and ``see_behind=True`` (vehicles behind the ego in its
 lane's frame are observed too) change the Kinematics observation as
-highway-env's options of those names do. State records: see ``traffic``.
+highway-env's options of those names do. ``observe_intentions=True`` adds
+highway-env's features ``cos_d``, ``sin_d`` (the direction from a vehicle to
+the end of its route: which exit it takes) and sets its option of that name,
+so that others' rows carry them too: (15, 9), 135 floats. State records: see
+``traffic`` (they hold every vehicle's route, so the intentions restore too).
 
 Relaxation (π-fuzz): ``remove`` (default 2) vehicles other than the ego are
 removed, drawn at random among the others the ego observes (its nearest 14
@@ -60,12 +64,16 @@ class Intersection(TrafficDomain):
 
     absolute: bool = True  # Kinematics: others' coordinates absolute (intersection-v0) or ego-relative
     see_behind: bool = False  # Kinematics: also observe vehicles behind the ego in its lane's frame
+    observe_intentions: bool = False  # Kinematics: also observe where each vehicle is going (cos_d, sin_d)
 
     def _config(self) -> dict:
         observation = IntersectionEnv.default_config()["observation"]
+        intentions = ["cos_d", "sin_d"] if self.observe_intentions else []
         return {
             "other_vehicles_type": class_path(IntersectionIDMVehicle),
-            "observation": {**observation, "absolute": bool(self.absolute), "see_behind": bool(self.see_behind)},
+            "observation": {**observation, "absolute": bool(self.absolute), "see_behind": bool(self.see_behind),
+                            "observe_intentions": bool(self.observe_intentions),
+                            "features": observation["features"] + intentions},
         }
 
 
