@@ -21,7 +21,6 @@ observation, with the episode's own future.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -31,7 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from learning_curve import SCORING_SEEDS, load_run, play  # benchmarks/
-from wait_probe import domain_and_env, play_out
+from wait_probe import domain_and_env, improvement_parser, play_out
 
 
 @lru_cache(maxsize=1)
@@ -67,14 +66,9 @@ def episode(config: str, settings: tuple[str, ...], wait: int, go: int, rollouts
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", required=True)
-    ap.add_argument("--wait", type=int, required=True, help="the action that waits")
-    ap.add_argument("--go", type=int, required=True, help="the constant action improved on")
+    ap = improvement_parser(__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=8, help="M: rollout pairs per decision")
     ap.add_argument("--episodes", type=int, default=100, help="scored on env seeds 1000, 1001, ...")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON", help="config overrides")
     args = ap.parse_args()
     if args.rollouts < 1 or args.episodes < 2:
         ap.error("--rollouts must be at least 1 and --episodes at least 2")

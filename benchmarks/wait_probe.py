@@ -132,19 +132,25 @@ def predict(model: torch.nn.Module, x: np.ndarray) -> np.ndarray:
         return model(torch.as_tensor(x, dtype=torch.float32)).numpy()[:, 0]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def improvement_parser(description: str) -> argparse.ArgumentParser:
+    """The arguments of the improvement probes here: config, the two actions, workers, overrides."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--config", required=True)
     ap.add_argument("--wait", type=int, required=True, help="the action that waits")
     ap.add_argument("--go", type=int, required=True, help="the constant action improved on")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                    help="config overrides, e.g. domain.options.observe_intentions=true")
+    return ap
+
+
+def main() -> None:
+    ap = improvement_parser(__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=1000, help="episodes of data, on env seeds 2000, 2001, ...")
     ap.add_argument("--score-episodes", type=int, default=200)
     ap.add_argument("--epochs", type=int, default=500)
-    ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="the MLP's seed")
     ap.add_argument("--data", help="Parquet file of the advantages: read if it exists, else written")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
-                    help="config overrides, e.g. domain.options.observe_intentions=true")
     args = ap.parse_args()
     if args.episodes < 10 or args.score_episodes < 2:
         ap.error("--episodes must be at least 10 and --score-episodes at least 2")
