@@ -36,7 +36,7 @@ from pifuzz_rllib.config import load_config
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import read_parquet, write_parquet
 
-from learning_curve import load_run, overrides, score  # benchmarks/: the scoring seeds every learning run here is scored on
+from learning_curve import load_run, overrides, score  # benchmarks/: the scoring seeds of every run here
 
 # --data: the advantages collected, so the fit can be redone without the rollouts
 DATA_SCHEMA = pa.schema([("episode", pa.int64()), ("observation", pa.list_(pa.float32())),
@@ -60,7 +60,7 @@ def play_out(env, obs, first: int, then: int) -> tuple[float, bool]:
 @lru_cache(maxsize=1)
 def domain_and_env(config: str, settings: tuple[str, ...] = ()):
     """The config's domain (with ``--set`` overrides) and one env of it, made once per process."""
-    domain = load_config(config, **overrides(list(settings))).domain.build()
+    domain = load_config(config, **overrides(settings)).domain.build()
     return domain, domain.make_env()
 
 
