@@ -161,6 +161,8 @@ def load_config(path: str | Path, **overrides: Any) -> RunConfig:
         *parents, leaf = dotted.split(".")
         for p in parents:
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
         node[leaf] = value
     return validate(RunConfig, raw, str(path))
 

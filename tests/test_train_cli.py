@@ -53,6 +53,11 @@ def test_test_every_is_l_times_f_rounded_and_at_least_one():
     assert load_config(CONFIG, **{"train.iterations": 10, "train.test_frequency": 0.02}).train.test_every == 1
 
 
+def test_an_override_below_a_value_is_refused_in_one_line():
+    with pytest.raises(PifuzzError, match="override train.iterations.x: iterations is not a mapping"):
+        load_config(CONFIG, **{"train.iterations.x": 1})
+
+
 def test_a_config_without_a_train_section_is_refused(capsys, tmp_path):
     err = one_line_error(capsys, ["train", "--config", str(write_config(tmp_path, train=None)), "--out",
                                   str(tmp_path / "run")])
