@@ -22,18 +22,7 @@ import argparse
 
 import numpy as np
 
-from learning_curve import SCORING_SEEDS, load_run  # benchmarks/
-
-
-def play(env, seed: int, wait: int, k: int, go: int, gamma: float = 1.0) -> tuple[float, bool]:
-    """(return discounted by ``gamma``, crashed) of "``wait`` for ``k`` steps, then ``go``" from reset
-    ``seed``."""
-    env.reset(seed=seed)
-    total, t, done, info = 0.0, 0, False, {}
-    while not done:
-        _, reward, terminated, truncated, info = env.step(wait if t < k else go)
-        total, t, done = total + gamma**t * reward, t + 1, terminated or truncated
-    return total, bool(info.get("crashed", False))
+from learning_curve import SCORING_SEEDS, load_run, play, schedule  # benchmarks/
 
 
 def main() -> None:
@@ -49,8 +38,9 @@ def main() -> None:
         ap.error(f"--gamma must be in (0, 1], got {args.gamma}")
     env = load_run(ap, args.config).domain.build().make_env()
     seeds = range(SCORING_SEEDS, SCORING_SEEDS + args.episodes)
-    # results[k][i]: plan k on seed i
-    results = [[play(env, s, args.wait, k, args.go, args.gamma) for s in seeds] for k in range(args.max_wait + 1)]
+    # results[k][i]: (return, crashed) of plan k on seed i
+    results = [[play(schedule(args.wait, args.go, k), env, s, args.gamma)[::2] for s in seeds]
+               for k in range(args.max_wait + 1)]
     name = "return" if args.gamma == 1.0 else f"return discounted by {args.gamma}"
     print(f"mean {name}:")
     for k, row in enumerate(results):

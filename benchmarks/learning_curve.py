@@ -23,6 +23,7 @@ same seeds instead, without training: the baselines a learned policy must beat.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 
@@ -38,15 +39,25 @@ from pifuzz_rllib.training import algorithm_config, register_training_env
 SCORING_SEEDS = 1000  # episode i is scored from env seed 1000 + i
 
 
-def play(policy, env, seed: int) -> tuple[float, int, bool]:
-    """(return, length, crashed) of one episode of ``policy`` (a batch of observations -> actions) from
-    reset ``seed``."""
-    obs, _ = env.reset(seed=seed)
+def play_from(policy, env, obs, gamma: float = 1.0) -> tuple[float, int, bool]:
+    """(return discounted by ``gamma``, length, crashed) of ``policy`` (a batch of observations ->
+    actions) from the env's current state, whose observation is ``obs``, to the episode's end."""
     done, total, steps, info = False, 0.0, 0, {}
     while not done:
         obs, reward, terminated, truncated, info = env.step(policy(obs[None])[0])
-        total, steps, done = total + reward, steps + 1, terminated or truncated
+        total, steps, done = total + gamma**steps * reward, steps + 1, terminated or truncated
     return total, steps, bool(info.get("crashed", False))
+
+
+def play(policy, env, seed: int, gamma: float = 1.0) -> tuple[float, int, bool]:
+    """``play_from`` reset ``seed``: one whole episode."""
+    return play_from(policy, env, env.reset(seed=seed)[0], gamma)
+
+
+def schedule(first: int, then: int, k: int = 1):
+    """A policy for one episode: action ``first`` for ``k`` steps, then ``then``."""
+    step = itertools.count()
+    return lambda obs: np.full(len(obs), first if next(step) < k else then)
 
 
 def score(policy, env, episodes: int) -> tuple[float, float, float, int]:

@@ -29,8 +29,8 @@ from functools import lru_cache, partial
 import numpy as np
 from tqdm import tqdm
 
-from learning_curve import SCORING_SEEDS, load_run, play  # benchmarks/
-from wait_probe import domain_and_env, improvement_parser, play_out
+from learning_curve import SCORING_SEEDS, load_run, play, play_from, schedule  # benchmarks/
+from wait_probe import domain_and_env, improvement_parser
 
 
 @lru_cache(maxsize=1)
@@ -41,8 +41,8 @@ def scratch_env(config: str, settings: tuple[str, ...]):
 
 def estimated_advantage(domain, scratch, state, wait: int, go: int, seeds) -> float:
     """Mean over ``seeds`` of G(wait once, then go) - G(go) from ``state``, each pair reseeded alike."""
-    return float(np.mean([play_out(scratch, domain.restore(scratch, state, seed=int(s)), wait, go)[0]
-                          - play_out(scratch, domain.restore(scratch, state, seed=int(s)), go, go)[0]
+    return float(np.mean([play_from(schedule(wait, go), scratch, domain.restore(scratch, state, seed=int(s)))[0]
+                          - play_from(schedule(go, go), scratch, domain.restore(scratch, state, seed=int(s)))[0]
                           for s in seeds]))
 
 
@@ -51,7 +51,7 @@ def episode(config: str, settings: tuple[str, ...], wait: int, go: int, rollouts
     """(return, crashed) of always ``go`` and of the rollout policy from reset ``seed``, and the rollout
     policy's waits and steps."""
     (domain, env), scratch = domain_and_env(config, settings), scratch_env(config, settings)
-    go_return, _, go_crashed = play(lambda obs: np.full(len(obs), go), env, seed)
+    go_return, _, go_crashed = play(schedule(go, go), env, seed)
     step, waits = itertools.count(), []
 
     def improved(obs: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ from pifuzz_rllib.config import load_config
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import read_parquet, write_parquet
 
-from learning_curve import load_run, overrides, score  # benchmarks/: the scoring seeds of every run here
+from learning_curve import load_run, overrides, play_from, schedule, score  # benchmarks/
 
 # --data: the advantages collected, so the fit can be redone without the rollouts
 DATA_SCHEMA = pa.schema([("episode", pa.int64()), ("observation", pa.list_(pa.float32())),
@@ -46,15 +46,6 @@ DATA_SCHEMA = pa.schema([("episode", pa.int64()), ("observation", pa.list_(pa.fl
 def returns_to_go(rewards: list[float]) -> np.ndarray:
     """G_t = sum of the rewards from step t on, for every t."""
     return np.cumsum(np.asarray(rewards, dtype=np.float64)[::-1])[::-1]
-
-
-def play_out(env, obs, first: int, then: int) -> tuple[float, bool]:
-    """(return, crashed) of playing ``first`` once and then ``then`` until the episode ends."""
-    total, action, done, info = 0.0, first, False, {}
-    while not done:
-        obs, reward, terminated, truncated, info = env.step(action)
-        total, action, done = total + reward, then, terminated or truncated
-    return total, bool(info.get("crashed", False))
 
 
 @lru_cache(maxsize=1)
@@ -77,10 +68,10 @@ def advantages(config: str, settings: tuple[str, ...], wait: int, go: int,
         rewards.append(reward)
         done = terminated or truncated
     g_go = returns_to_go(rewards)
-    replayed, _ = play_out(env, domain.restore(env, states[0]), go, go)
+    replayed = play_from(schedule(go, go), env, domain.restore(env, states[0]))[0]
     if not np.isclose(replayed, g_go[0]):
         raise RuntimeError(f"seed {seed}: the restored episode returned {replayed}, the original {g_go[0]}")
-    g_wait = [play_out(env, domain.restore(env, s), wait, go)[0] for s in states]
+    g_wait = [play_from(schedule(wait, go), env, domain.restore(env, s))[0] for s in states]
     return np.stack(observations), np.asarray(g_wait) - g_go
 
 
