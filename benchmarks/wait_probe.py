@@ -151,9 +151,13 @@ def main() -> None:
         try:
             table = read_parquet(args.data, DATA_SCHEMA)
         except PifuzzError as e:
-            ap.exit(2, f"{e}\n")
+            ap.exit(2, f"{ap.prog}: {e}\n")
         episode, advantage = table["episode"].to_numpy(), table["advantage"].to_numpy()
         observations = np.stack(table["observation"].to_numpy(zero_copy_only=False)).astype(np.float32)
+        width = int(np.prod(domain_and_env(args.config, tuple(args.set))[1].observation_space.shape))
+        if observations.shape[1] != width:
+            ap.exit(2, f"{ap.prog}: {args.data}: observations of {observations.shape[1]} values, but this config's "
+                       f"env observes {width}; pass the --set that wrote the file\n")
         data = [(observations[episode == e], advantage[episode == e]) for e in np.unique(episode)]
         print(f"read {args.data}: {len(data)} episodes (--episodes is ignored)")
     else:
