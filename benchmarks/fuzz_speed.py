@@ -94,7 +94,8 @@ def main() -> None:
         print("|---|---|---|---|---|")
         for name in args.domains:
             r = compare_workers(name, args.workers_pairs, workers)
-            print(f"| {name} | {r['pairs']} | {r['one']:.1f} | {r['many']:.1f} | {r['one'] / r['many']:.2f} |", flush=True)
+            speedup = r["one"] / r["many"]
+            print(f"| {name} | {r['pairs']} | {r['one']:.1f} | {r['many']:.1f} | {speedup:.2f} |", flush=True)
         return
     print("| domain | pool size | pairs found | in (s) | pairs/s | full pool (s) | straight-line (s) |")
     print("|---|---|---|---|---|---|---|")

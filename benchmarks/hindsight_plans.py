@@ -14,6 +14,8 @@ it shows whether waiting pays at all under that discount.
 
     python benchmarks/hindsight_plans.py --config configs/intersection.yaml --wait 0 --go 2
     python benchmarks/hindsight_plans.py --config configs/intersection.yaml --wait 0 --go 2 --gamma 0.8
+    python benchmarks/hindsight_plans.py --config configs/intersection.yaml --wait 0 --go 2 \
+        --set domain.options.neighbour_vehicles_connected_lanes=true
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import argparse
 
 import numpy as np
 
-from learning_curve import SCORING_SEEDS, load_run, play, schedule  # benchmarks/
+from learning_curve import SCORING_SEEDS, add_overrides, load_run, play, schedule  # benchmarks/
 
 
 def main() -> None:
@@ -33,10 +35,11 @@ def main() -> None:
     ap.add_argument("--max-wait", type=int, default=6)
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--gamma", type=float, default=1.0, help="discount of the returns compared")
+    add_overrides(ap)
     args = ap.parse_args()
     if not 0.0 < args.gamma <= 1.0:
         ap.error(f"--gamma must be in (0, 1], got {args.gamma}")
-    env = load_run(ap, args.config).domain.build().make_env()
+    env = load_run(ap, args.config, args.set).domain.build().make_env()
     seeds = range(SCORING_SEEDS, SCORING_SEEDS + args.episodes)
     # results[k][i]: (return, crashed) of plan k on seed i
     results = [[play(schedule(args.wait, args.go, k), env, s, args.gamma)[::2] for s in seeds]

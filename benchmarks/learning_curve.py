@@ -83,6 +83,12 @@ def overrides(items: list[str] | tuple[str, ...]) -> dict:
     return settings
 
 
+def add_overrides(ap: argparse.ArgumentParser) -> None:
+    """The ``--set KEY=JSON ...`` argument of the benchmarks here."""
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                    help="config overrides, e.g. train.hyperparameters.gamma=0.95")
+
+
 def load_run(ap: argparse.ArgumentParser, config: str, items: list[str] | tuple[str, ...] = ()):
     """The run config with ``--set`` overrides; bad input exits with one line (code 2)."""
     try:
@@ -99,8 +105,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--constants", action="store_true", help="score each constant action instead; no training")
     ap.add_argument("--stochastic", action="store_true", help="also score the sampled policy on the same seeds")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
-                    help="config overrides, e.g. train.hyperparameters.gamma=0.95")
+    add_overrides(ap)
     args = ap.parse_args()
     run = load_run(ap, args.config, args.set)
     domain = run.domain.build()

@@ -36,7 +36,7 @@ from pifuzz_rllib.config import load_config
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import read_parquet, write_parquet
 
-from learning_curve import load_run, overrides, play_from, schedule, score  # benchmarks/
+from learning_curve import add_overrides, load_run, overrides, play_from, schedule, score  # benchmarks/
 
 # --data: the advantages collected, so the fit can be redone without the rollouts
 DATA_SCHEMA = pa.schema([("episode", pa.int64()), ("observation", pa.list_(pa.float32())),
@@ -130,8 +130,7 @@ def improvement_parser(description: str) -> argparse.ArgumentParser:
     ap.add_argument("--wait", type=int, required=True, help="the action that waits")
     ap.add_argument("--go", type=int, required=True, help="the constant action improved on")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
-                    help="config overrides, e.g. domain.options.observe_intentions=true")
+    add_overrides(ap)
     return ap
 
 

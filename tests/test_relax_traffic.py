@@ -165,3 +165,44 @@ def test_observe_intentions_adds_where_each_observed_vehicle_goes():
     assert np.allclose(np.linalg.norm(rows, axis=1), 1.0, atol=1e-5)  # unit vectors, not the zeros of "off"
     assert np.allclose(rows[np.lexsort(rows.T)], expected[np.lexsort(expected.T)], atol=1e-6)
     assert np.all(obs[~present] == 0)
+
+
+def test_connected_lanes_let_traffic_see_leaders_on_the_next_segment():
+    off, on = domains.get("intersection"), domains.get("intersection", neighbour_vehicles_connected_lanes=True)
+    seen_across = 0
+    for seed in range(4):
+        _, s = _state("intersection", seed=seed)
+        env_off, env_on = off.make_env(), on.make_env()
+        off.restore(env_off, s), on.restore(env_on, s)
+        road_off, road_on = env_off.unwrapped.road, env_on.unwrapped.road
+        assert not road_off.neighbour_vehicles_connected_lanes and road_on.neighbour_vehicles_connected_lanes
+        for v_off, v_on in zip(road_off.vehicles, road_on.vehicles):
+            front_off, front_on = road_off.neighbour_vehicles(v_off)[0], road_on.neighbour_vehicles(v_on)[0]
+            if front_off is not None:  # a leader on the vehicle's own segment is still the leader
+                assert front_on is not None and road_on.vehicles.index(front_on) == road_off.vehicles.index(front_off)
+            elif front_on is not None:  # a leader only the connected search finds: on a segment that follows
+                net = road_on.network
+                assert not net.get_lane(v_on.lane_index).on_lane(front_on.position, margin=1)
+                assert any(lane.on_lane(front_on.position, margin=1)
+                           for lanes in net.graph[v_on.lane_index[1]].values() for lane in lanes)
+                seen_across += 1
+    assert seen_across >= 1, seen_across
+
+
+def test_connected_lanes_restore_replays_identically():
+    d = domains.get("intersection", neighbour_vehicles_connected_lanes=True)
+    env, fresh = d.make_env(), d.make_env()
+    env.reset(seed=3)
+    for _ in range(4):
+        env.step(2)
+    obs = d.restore(fresh, d.snapshot(env))
+    assert np.array_equal(obs, d.restore(d.make_env(), d.snapshot(env)))
+    steps = []
+    for e in (env, fresh):
+        out, done = [], False
+        while not done:
+            o, r, term, trunc, _ = e.step(0)  # SLOWER: traffic catches up with the ego
+            out.append((o.tobytes(), r, term, trunc))
+            done = term or trunc
+        steps.append(out)
+    assert steps[0] == steps[1] and len(steps[0]) >= 2

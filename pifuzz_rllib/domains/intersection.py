@@ -16,8 +16,13 @@ lane's frame are observed too) change the Kinematics observation as
 highway-env's options of those names do. ``observe_intentions=True`` adds
 highway-env's features ``cos_d``, ``sin_d`` (the direction from a vehicle to
 the end of its route: which exit it takes) and sets its option of that name,
-so that others' rows carry them too: (15, 9), 135 floats. State records: see
-``traffic`` (they hold every vehicle's route, so the intentions restore too).
+so that others' rows carry them too: (15, 9), 135 floats.
+``neighbour_vehicles_connected_lanes=True`` sets highway-env's option of that
+name: a vehicle's leader is also searched on the lane segments connected to
+its own, as in highway-env's ``intersection-v2`` (HighwayEnv PR #667; in
+``intersection-v0`` IDM traffic does not see a vehicle past a segment
+boundary). State records: see ``traffic`` (they hold every vehicle's route, so
+the intentions restore too; the option lives on the road, which restores keep).
 
 Relaxation (π-fuzz): ``remove`` (default 2) vehicles other than the ego are
 removed, drawn at random among the others the ego observes (its nearest 14
@@ -65,12 +70,14 @@ class Intersection(TrafficDomain):
     absolute: bool = True  # Kinematics: others' coordinates absolute (intersection-v0) or ego-relative
     see_behind: bool = False  # Kinematics: also observe vehicles behind the ego in its lane's frame
     observe_intentions: bool = False  # Kinematics: also observe where each vehicle is going (cos_d, sin_d)
+    neighbour_vehicles_connected_lanes: bool = False  # traffic sees leaders on the next lane segment (v2)
 
     def _config(self) -> dict:
         observation = IntersectionEnv.default_config()["observation"]
         intentions = ["cos_d", "sin_d"] if self.observe_intentions else []
         return {
             "other_vehicles_type": class_path(IntersectionIDMVehicle),
+            "neighbour_vehicles_connected_lanes": bool(self.neighbour_vehicles_connected_lanes),
             "observation": {**observation, "absolute": bool(self.absolute), "see_behind": bool(self.see_behind),
                             "observe_intentions": bool(self.observe_intentions),
                             "features": observation["features"] + intentions},
