@@ -77,6 +77,11 @@ oracle:
 # it: 5.36 against 4.47 over env seeds 1000-1199, paired +0.90 ± 0.18, waiting on 1.7% of its steps
 # (`python benchmarks/rollout_policy.py --config configs/intersection.yaml --wait 0 --go 2 --rollouts 4
 # --episodes 200`). There is a gain to learn, but it lies in rare states that no learner here found.
+# highway-env's connected-lane traffic (--set domain.options.neighbour_vehicles_connected_lanes=true, as its
+# intersection-v2; in v0 a car does not see a leader past a lane-segment boundary) does not change this:
+# always FASTER 4.74 ± 0.34 (98 crashes of 200) against 4.47 ± 0.34 (101), and the gamma-0.99 attention PPO
+# above with it scored greedy exactly always FASTER (4.69 ± 0.47 over 100 episodes) at all 5 scores from
+# 20.5k to 102.5k env steps. highway-env 1.8 to 1.12.2 run the same intersection; older releases are on gym.
 # No pifuzz train run yet.
 train:
   algorithm: PPO
