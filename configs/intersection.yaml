@@ -81,7 +81,8 @@ oracle:
 # intersection-v2; in v0 a car does not see a leader past a lane-segment boundary) does not change this:
 # always FASTER 4.74 ± 0.34 (98 crashes of 200) against 4.47 ± 0.34 (101), and the gamma-0.99 attention PPO
 # above with it scored greedy exactly always FASTER (4.69 ± 0.47 over 100 episodes) at all 5 scores from
-# 20.5k to 102.5k env steps. highway-env 1.8 to 1.12.2 run the same intersection; older releases are on gym.
+# 20.5k to 102.5k env steps, while the rollout policy above still gains +0.77 ± 0.26 on it (100 episodes).
+# highway-env 1.8 to 1.12.2 run the same intersection; older releases are on gym.
 # No pifuzz train run yet.
 train:
   algorithm: PPO
