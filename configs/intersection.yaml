@@ -41,8 +41,8 @@ oracle:
 #     iteration (mean 4.2 MLP, 4.4 attention; other env seeds, about 70 episodes an iteration). On the scoring
 #     seeds the sampled policy does worse than the greedy one: this config with 2 env runners, 40 iterations,
 #     `--stochastic`: greedy 4.08, 4.51, 3.83, 3.73, sampled 3.12, 4.05, 3.60, 3.43 at 5k-20.5k env steps.
-#   DQN with the ego-attention encoder (an earlier session), as rl-agents trains it on intersection-v0 (gamma 0.95, double Q,
-#     batch 64, one update per env step, target every 512 steps, replay 15k, epsilon 1 -> 0.05 with tau
+#   DQN with the ego-attention encoder (an earlier session), as rl-agents trains it on intersection-v0 (gamma
+#     0.95, double Q, batch 64, one update per env step, target every 512 steps, replay 15k, epsilon 1 -> 0.05 with tau
 #     15k approximated piecewise-linearly; --iterations 60 --every 5 --set 'train.algorithm="DQN"'
 #     train.env_runners=2 train.envs_per_env_runner=2 'train.ego_attention={"features": 7}'
 #     'train.model={"fcnet_hiddens": [64, 64], "head_fcnet_hiddens": [64]}' 'train.hyperparameters={"lr":
@@ -79,9 +79,10 @@ oracle:
 # --episodes 200`). There is a gain to learn, but it lies in rare states that no learner here found.
 # highway-env's connected-lane traffic (--set domain.options.neighbour_vehicles_connected_lanes=true, as its
 # intersection-v2; in v0 a car does not see a leader past a lane-segment boundary) does not change this:
-# always FASTER 4.74 ± 0.34 (98 crashes of 200) against 4.47 ± 0.34 (101), and the gamma-0.99 attention PPO
-# above with it scored greedy exactly always FASTER (4.69 ± 0.47 over 100 episodes) at all 5 scores from
-# 20.5k to 102.5k env steps, while the rollout policy above still gains +0.77 ± 0.26 on it (100 episodes).
+# always FASTER 4.74 ± 0.34 (98 crashes of 200) against 4.47 ± 0.34 (101; an earlier session), and the
+# gamma-0.99 attention PPO above with it scored greedy exactly always FASTER (4.69 ± 0.47 over 100 episodes)
+# at all 5 scores from 20.5k to 102.5k env steps, while the rollout policy above still gains +0.77 ± 0.26
+# on it (100 episodes).
 # highway-env 1.8 to 1.12.2 run the same intersection; older releases are on gym.
 # No pifuzz train run yet.
 train:

@@ -65,10 +65,8 @@ def test_observation_is_a_flat_box(name):
     assert env.observation_space.contains(np.asarray(obs, dtype=env.observation_space.dtype))
 
 
-@pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("depth", [0, 7, 30])
-def test_restore_replays_identically(name, depth):
-    d = domains.get(name)
+def assert_replays_identically(d, depth: int) -> None:
+    """A state ``depth`` random steps in restores to its observation and replays step for step."""
     env = d.make_env()
     space = seeded_actions(env, 100 + depth)
     obs = walk(d, env, depth, np.random.default_rng(depth), seed=depth)
@@ -78,6 +76,17 @@ def test_restore_replays_identically(name, depth):
     actions = [space.sample() for _ in range(REPLAY)]
     original = play(env, actions)
     assert play(fresh, actions) == original
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("depth", [0, 7, 30])
+def test_restore_replays_identically(name, depth):
+    assert_replays_identically(domains.get(name), depth)
+
+
+@pytest.mark.parametrize("depth", [0, 7])
+def test_restore_replays_identically_with_connected_lane_traffic(depth):
+    assert_replays_identically(domains.get("intersection", neighbour_vehicles_connected_lanes=True), depth)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -173,7 +173,8 @@ def test_connected_lanes_let_traffic_see_leaders_on_the_next_segment():
     for seed in range(4):
         _, s = _state("intersection", seed=seed)
         env_off, env_on = off.make_env(), on.make_env()
-        off.restore(env_off, s), on.restore(env_on, s)
+        off.restore(env_off, s)
+        on.restore(env_on, s)
         road_off, road_on = env_off.unwrapped.road, env_on.unwrapped.road
         assert not road_off.neighbour_vehicles_connected_lanes and road_on.neighbour_vehicles_connected_lanes
         for v_off, v_on in zip(road_off.vehicles, road_on.vehicles):
@@ -188,21 +189,3 @@ def test_connected_lanes_let_traffic_see_leaders_on_the_next_segment():
                 seen_across += 1
     assert seen_across >= 1, seen_across
 
-
-def test_connected_lanes_restore_replays_identically():
-    d = domains.get("intersection", neighbour_vehicles_connected_lanes=True)
-    env, fresh = d.make_env(), d.make_env()
-    env.reset(seed=3)
-    for _ in range(4):
-        env.step(2)
-    obs = d.restore(fresh, d.snapshot(env))
-    assert np.array_equal(obs, d.restore(d.make_env(), d.snapshot(env)))
-    steps = []
-    for e in (env, fresh):
-        out, done = [], False
-        while not done:
-            o, r, term, trunc, _ = e.step(0)  # SLOWER: traffic catches up with the ego
-            out.append((o.tobytes(), r, term, trunc))
-            done = term or trunc
-        steps.append(out)
-    assert steps[0] == steps[1] and len(steps[0]) >= 2
