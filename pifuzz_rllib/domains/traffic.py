@@ -32,8 +32,8 @@ know, so a silently inexact restore is impossible.
 
 Restore: ``env.reset()`` if the env was never reset (the wrappers need it; it
 builds the road network, which is static for these envs; intersection's reset
-also runs a 45-frame warm-up, ~160 ms, so it is not repeated), then the vehicles are rebuilt with their recorded class and every field set,
-then counters, the RNG and every reference to the ego (``controlled_vehicles``;
+also runs a 45-frame warm-up, ~160 ms, so it is not repeated), then the
+vehicles are rebuilt with their recorded class and every field set, then counters, the RNG and every reference to the ego (``controlled_vehicles``;
 the action and observation types default to ``env.vehicle``).
 """
 
@@ -59,6 +59,7 @@ from pifuzz_rllib.domains.base import (
     was_reset,
     wrapped_observation,
 )
+from pifuzz_rllib.domains.kinematics import ObserveAfterStep, observed
 from pifuzz_rllib.errors import NotRelaxable
 
 LANE_TYPE = pa.struct([("from", pa.string()), ("to", pa.string()), ("id", pa.int64())])
@@ -130,20 +131,6 @@ _ROAD_KNOWN = {"network", "vehicles", "objects", "np_random", "record_history",
 
 class FlatObservation(gym.wrappers.FlattenObservation):
     """Kinematics observations are (vehicles, features); the policy sees them flat (float32)."""
-
-
-class ObserveAfterStep(gym.Wrapper):
-    """Return the observation of the state the step ends in.
-
-    intersection-v0 observes *before* it clears and spawns vehicles at the end
-    of ``step``, so its observation is one spawn stale and is not a function of
-    the state; a restored env could not return it. This wrapper observes again
-    once the step is over (highway-v0's observation is unchanged by it).
-    """
-
-    def step(self, action: Any):
-        _, reward, terminated, truncated, info = self.env.step(action)
-        return self.env.unwrapped.observation_type.observe(), reward, terminated, truncated, info
 
 
 def class_path(cls: type) -> str:
@@ -363,16 +350,7 @@ class TrafficDomain(Domain):
         """Indices in ``state["vehicles"]`` of the non-ego vehicles the ego observes."""
         u = _scratch(self)
         self._load(u, state)
-        obs = u.observation_type
-        ego = u.vehicle
-        close = u.road.close_objects_to(
-            ego,
-            u.PERCEPTION_DISTANCE,
-            count=obs.vehicles_count - 1,
-            see_behind=obs.see_behind,
-            sort=obs.order == "sorted",
-            vehicles_only=not obs.include_obstacles,
-        )[-obs.vehicles_count + 1 :]
+        close = observed(u.observation_type)
         controlled = {int(i) for i in state["controlled"]}
         ids = {id(v): i for i, v in enumerate(u.road.vehicles)}
         return sorted(ids[id(v)] for v in close if id(v) in ids and ids[id(v)] not in controlled)
