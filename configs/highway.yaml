@@ -31,8 +31,16 @@ oracle:
 # greedy 21.12, 21.12 (always SLOWER), 12.78 (always FASTER), 21.17, 21.54, 21.61, 21.39, 21.43 at 5k-41k env
 # steps (0-26 crashes of 30): no better than the MLP at twice its budget. HighwayEnv's maintainer
 # on PPO here (issue #441): it "mostly stays alive but does not drive very aggressively".
-# No pifuzz train run yet: one test of the 1000-pair pool runs up to 10,000 episodes at about 43 ms a
-# step here.
+# With tests (a later session, after the numpy Kinematics observation), on a 100-pair pool, not the
+# paper's 1000: `pifuzz fuzz --config configs/highway.yaml --pairs 100 --seed 0 --out POOL` (9 s), then
+# `pifuzz train --config configs/highway.yaml --mode M --seed 0 --pool POOL`, both modes at once on the
+# 2 cores, about 46 min each. 40 iterations = 20.5k env steps, 10 tests. Greedy expected reward per
+# test (20 ordinary episodes), first to last: standard 21.39, 21.16, 19.82, 20.64, 20.37, 19.14, 19.03,
+# 18.74, 15.27, 19.33; guided 21.39, 21.16, 21.13, 20.49, 19.98, 20.17, 15.44, 19.22, 20.02, 18.89.
+# Bugs per test: standard 24, 24, 18, 18, 19, 29, 20, 35, 33, 34; guided 24, 24, 16, 18, 18, 27, 28,
+# 34, 32, 34 (279 bug-state starts). A test of 100 pairs took 210-340 s on one oracle worker (about
+# 10k env steps: early exit ran 164-240 of the 500 paired runs), so training mostly waited for it. A
+# test of the paper's 1000 pairs would take about ten times that.
 train:
   algorithm: PPO
   iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)
