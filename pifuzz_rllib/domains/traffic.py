@@ -33,7 +33,8 @@ know, so a silently inexact restore is impossible.
 Restore: ``env.reset()`` if the env was never reset (the wrappers need it; it
 builds the road network, which is static for these envs; intersection's reset
 also runs a 45-frame warm-up, ~160 ms, so it is not repeated), then the
-vehicles are rebuilt with their recorded class and every field set, then counters, the RNG and every reference to the ego (``controlled_vehicles``;
+vehicles are rebuilt with their recorded class and every field set, then
+counters, the RNG and every reference to the ego (``controlled_vehicles``;
 the action and observation types default to ``env.vehicle``).
 """
 
