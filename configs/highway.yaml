@@ -38,7 +38,7 @@ oracle:
 # test (20 ordinary episodes), first to last: standard 21.39, 21.16, 19.82, 20.64, 20.37, 19.14, 19.03,
 # 18.74, 15.27, 19.33; guided 21.39, 21.16, 21.13, 20.49, 19.98, 20.17, 15.44, 19.22, 20.02, 18.89.
 # Bugs per test: standard 24, 24, 18, 18, 19, 29, 20, 35, 33, 34; guided 24, 24, 16, 18, 18, 27, 28,
-# 34, 32, 34 (279 bug-state starts). A test of 100 pairs took 210-340 s on one oracle worker (about
+# 34, 32, 34 (279 bug-state starts). A test of 100 pairs took 204-336 s on one oracle worker (about
 # 10k env steps: early exit ran 164-240 of the 500 paired runs), so training mostly waited for it. A
 # test of the paper's 1000 pairs would take about ten times that.
 train:

@@ -91,8 +91,9 @@ class NumpyKinematics(KinematicObservation):
         return known and self.order == "sorted" and not self.env.road.objects
 
     def observe(self) -> np.ndarray:
+        shape = (self.vehicles_count, len(self.features))  # self.space(), without building a Box each step
         if self.deferred:
-            return np.zeros(self.space().shape, dtype=self.space().dtype)
+            return np.zeros(shape, dtype=np.float32)
         if not self.env.road or not self.covers():
             return super().observe()
         ego = self.observer_vehicle
@@ -102,11 +103,11 @@ class NumpyKinematics(KinematicObservation):
             row = feature_row(v, self.features, self.observe_intentions)
             row[relative] -= rows[0][relative]
             rows.append(row)
-        obs = np.zeros((self.vehicles_count, len(self.features)))
+        obs = np.zeros(shape)
         obs[: len(rows)] = rows
         if self.normalize:
             self._normalize(obs[: len(rows)])
-        return obs.astype(self.space().dtype)
+        return obs.astype(np.float32)
 
     def _normalize(self, obs: np.ndarray) -> None:
         """``normalize_obs`` on the observed rows, in place (padding rows stay 0, as in highway-env)."""
