@@ -288,7 +288,8 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--config", help="run config whose oracle section gives the defaults "
                                      "(default: configs/<the pool's domain>.yaml)")
     t.add_argument("--runs", type=int, help="N: paired runs from s and s' per pair (oracle.runs)")
-    t.add_argument("--workers", type=int, help="oracle workers (oracle.workers; default: as many as the free CPUs hold)")
+    t.add_argument("--workers", type=int,
+                   help="oracle workers (oracle.workers; default: as many as the free CPUs hold)")
     t.add_argument("--seed", type=int, help="seeds the runs (seed)")
     t.add_argument("--discount", type=float, help="γ of the return (oracle.discount; 1: undiscounted)")
     t.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")

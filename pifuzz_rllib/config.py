@@ -68,7 +68,8 @@ class OracleConfig(_Strict):
     greedy: bool = Field(True, description="greedy actions (argmax / mean), or sampled ones")
     early_exit: bool = Field(True, description="stop a pair at its first run with r(τ'_i) >= r(τ_i)")
     batch: int = Field(64, ge=2, description="live episodes per worker, stepped in lockstep")
-    workers: int | None = Field(None, ge=1, description="K oracle workers; default: as many as the free CPUs of the cluster hold")
+    workers: int | None = Field(
+        None, ge=1, description="K oracle workers; default: as many as the free CPUs of the cluster hold")
     num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
     resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
     reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
@@ -102,11 +103,13 @@ class TrainConfig(_Strict):
     test_frequency: float = Field(0.02, gt=0, le=1, description="f: test the policy every L·f iterations")
     alpha: float = Field(0.5, ge=0, le=1, description="α of p* = α(1 − Δ) (paper: 0.5; 0.35 for goto-object)")
     window: int = Field(100, ge=2, description="k: p* uses the returns of the last k ordinary-start episodes")
-    starts_batch: int = Field(256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration")
+    starts_batch: int = Field(
+        256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints (and at the end)")
     env_runners: int = Field(1, ge=0, description="RLlib env runners (0: sample on the driver)")
     envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
-    model: dict[str, Any] = Field(default_factory=dict, description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens")
+    model: dict[str, Any] = Field(
+        default_factory=dict, description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens")
     mean_std_filter: bool = Field(False, description="normalise observations with RLlib's MeanStdFilter connector")
     ego_attention: EgoAttentionConfig | None = Field(None, description="the encoders: ego-attention, not an MLP")
     hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")

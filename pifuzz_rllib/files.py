@@ -59,7 +59,8 @@ def read_header(path: str | Path, kind: str, version: int) -> dict[str, str]:
     if meta.get("kind") != kind:
         raise PifuzzError(f"{path}: not a {kind} file (pifuzz.kind is {meta.get('kind')!r})")
     if meta.get("schema_version") != str(version):
-        raise PifuzzError(f"{path}: {kind} schema version {meta.get('schema_version')}; this pifuzz reads version {version}")
+        raise PifuzzError(
+            f"{path}: {kind} schema version {meta.get('schema_version')}; this pifuzz reads version {version}")
     return meta
 
 

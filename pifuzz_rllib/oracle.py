@@ -211,7 +211,10 @@ class LockstepRunner:
 
     def test(self, pairs: Sequence[tuple[int, StateRecord, StateRecord]],
              on_verdict: Callable[[PairResult], None] | None = None) -> list[PairResult]:
-        """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given; ``on_verdict`` sees each as it settles."""
+        """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given.
+
+        ``on_verdict`` sees each verdict as it settles.
+        """
         scheduler = _PairScheduler(pairs, self.settings, on_verdict)
         self._run(scheduler)
         return [scheduler.done[pid] for pid, _, _ in pairs]

@@ -145,7 +145,8 @@ class Oracle:
             self.shutdown()
             raise PifuzzError(
                 f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: each needs "
-                f"{num_cpus} CPU and {resources or 'no custom resources'}; the cluster has {_compute(ray.cluster_resources())}"
+                f"{num_cpus} CPU and {resources or 'no custom resources'}; "
+                f"the cluster has {_compute(ray.cluster_resources())}"
             )
 
     def submit(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0,

@@ -22,7 +22,8 @@ class StartChecks(GuidedAlgorithmCallbacks):
         domain, state = wrapper.get_wrapper_attr("domain"), wrapper.get_wrapper_attr("start_state")
         expected = domain.restore(domain.make_env(), state)  # a fresh env: nothing shared with the runner's
         first = np.asarray(episode.get_observations(0))
-        env_runner._start_checks.append((state_key(canonical(domain, [state])[0]), bool(np.array_equal(first, expected))))
+        key = state_key(canonical(domain, [state])[0])
+        env_runner._start_checks.append((key, bool(np.array_equal(first, expected))))
 
 
 def start_checks(algo) -> list[tuple[str, bool]]:

@@ -45,7 +45,8 @@ def test_two_workers_merge_their_shards_in_order(ray_session, goto):
     second = fuzz(goto, SETTINGS.model_copy(update={"pairs": 10}), seed=seeds[1])
     assert len(pool) == 21
     assert pa.array(pool.s, type=goto.state_type).equals(pa.array(first.s + second.s, type=goto.state_type))
-    assert pool.fuzz["counters"]["iterations"] == first.fuzz["counters"]["iterations"] + second.fuzz["counters"]["iterations"]
+    iterations = [p.fuzz["counters"]["iterations"] for p in (pool, first, second)]
+    assert iterations[0] == iterations[1] + iterations[2]
 
 
 def test_the_same_seed_and_workers_give_an_identical_pool(ray_session, goto):
@@ -60,7 +61,8 @@ def test_a_shard_error_reaches_the_user_as_one_line(ray_session, goto):
 
 def test_the_cli_fuzzes_on_ray_workers(ray_session, tmp_path):
     out = tmp_path / "pool.parquet"
-    args = ["fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--pairs", "9", "--workers", "2", "--out", str(out), "--quiet"]
+    args = ["fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--pairs", "9", "--workers", "2",
+            "--out", str(out), "--quiet"]
     assert main(args) == 0
     pool = read_pool(out)
     assert len(pool) == 9 and pool.fuzz["workers"] == 2

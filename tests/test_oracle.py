@@ -83,7 +83,8 @@ def test_without_early_exit_every_pair_gets_n_runs_and_the_same_verdicts():
 def test_verdicts_do_not_depend_on_the_batch_size():
     small = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=2))
     large = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=64))
-    assert [(r.bug, r.returns, r.returns_relaxed) for r in small] == [(r.bug, r.returns, r.returns_relaxed) for r in large]
+    outcomes = [[(r.bug, r.returns, r.returns_relaxed) for r in results] for results in (small, large)]
+    assert outcomes[0] == outcomes[1]
 
 
 def test_the_return_is_undiscounted_by_default_and_discounted_on_request():

@@ -92,7 +92,9 @@ def test_workers_go_where_their_custom_resource_is(ray_session):
 
 
 def test_workers_that_cannot_be_placed_are_an_error_not_a_hang(ray_session):
-    with pytest.raises(PifuzzError, match=r"only [0-2] of 3 oracle workers started in 2 s: each needs 0 CPU and \{'oracle': 1\}; the cluster has .*'oracle': 2"):
+    expected = (r"only [0-2] of 3 oracle workers started in 2 s: "
+                r"each needs 0 CPU and \{'oracle': 1\}; the cluster has .*'oracle': 2")
+    with pytest.raises(PifuzzError, match=expected):
         Oracle(line_pool(), workers=3, num_cpus=0, resources={"oracle": 1}, start_timeout=2)
 
 

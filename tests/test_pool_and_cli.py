@@ -157,7 +157,8 @@ def test_fuzz_with_a_policy_given_as_module_function(tmp_path, capsys, monkeypat
     [
         ("domain: {name: pong}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n", ["domain.name", "unknown domain 'pong'"]),
         ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: 1, fmb: 3, speed: 2}\n", ["fuzz.speed", "Extra inputs"]),
-        ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: -1, fmb: 3}\n", ["fuzz.ct", "greater than or equal to 0", "-1"]),
+        ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: -1, fmb: 3}\n",
+         ["fuzz.ct", "greater than or equal to 0", "-1"]),
         ("domain: {name: goto-object}\nfuzz: {pairs: 0, ct: 1, fmb: 3}\n", ["fuzz.pairs", "greater than 0"]),
         ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: 1, fmb: 3, p_seed: 1.5}\n", ["fuzz.p_seed", "1.5"]),
         ("domain: {name: goto-object, options: {colour: red}}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n",

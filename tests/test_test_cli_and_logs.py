@@ -85,7 +85,8 @@ def test_a_missing_checkpoint_is_named(ray_session, capsys, goto_pool, tmp_path)
 def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
     code = main(["test", "--pool", str(goto_pool), "--policy", f"{policies}:forward", "--runs", "0",
                  "--out", str(tmp_path / "r.parquet")])
-    assert code == EXIT_BAD_INPUT and "oracle.runs: Input should be greater than or equal to 1" in capsys.readouterr().err
+    assert code == EXIT_BAD_INPUT
+    assert "oracle.runs: Input should be greater than or equal to 1" in capsys.readouterr().err
 
 
 # -- the test log ---------------------------------------------------------------------
