@@ -15,11 +15,16 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here (seed 0, the 200-pair pool, 2 cores, tests included), 72 iterations = 1.18M env steps,
-# greedy expected reward over 20 ordinary episodes (the oracle's test) / stochastic ordinary-start return:
-#   standard: 183 last test, >= 195 in 11 of the 12 tests from 459k steps on (peak 232) / 127.
-#   guided:   218 last test, >= 200 in the last 3 tests, from 1.05M steps on (peak 231) / 126.
-# The greedy policy solves it (200); the stochastic training return stays lower.
+# Measured here (the 200-pair pool: `pifuzz fuzz --pairs 200 --seed 0 --workers 2`; 2 cores, tests
+# included), 72 iterations = 1.18M env steps, greedy expected reward over 20 ordinary episodes (the
+# oracle's test) / stochastic ordinary-start return:
+#   standard, seed 0: 183 last test, >= 195 in 11 of the 12 tests from 459k steps on (peak 232) / 127.
+#   guided, seed 0:   130 last test, peak 174 at 786k steps, never 200 / 125.
+#   guided, seed 1:   223 last test, >= 200 in the last 2 tests and at 721k (212) / 103.
+#   (Before checkpoints kept the test in flight, an earlier session, guided seed 0 gave 218 last test,
+#   >= 200 in the last 3 tests from 1.05M steps on (peak 231) / 126.)
+# The greedy policy solves it (200) at the end of the standard run and of one of the two guided ones; the
+# greedy score swings by up to about 200 from one test to the next, and the stochastic training return stays lower.
 train:
   algorithm: PPO
   iterations: 72       # L: 72 x 16384 = 1.18M env steps
