@@ -84,7 +84,9 @@ oracle:
 # at all 5 scores from 20.5k to 102.5k env steps, while the rollout policy above still gains +0.77 ± 0.26
 # on it (100 episodes).
 # highway-env 1.8 to 1.12.2 run the same intersection; older releases are on gym.
-# No pifuzz train run yet.
+# pifuzz train, this config, seed 0, 100-pair pool (`pifuzz fuzz --config configs/intersection.yaml --pairs 100
+# --seed 0`), 100 iterations = 51k env steps, 10 tests: greedy expected reward over 20 ordinary episodes 3.61-4.47
+# (standard, 3.61 last) and 3.93-4.21 (guided, 4.17 last); not learned in either mode. 2-15 bugs of 100 per test.
 train:
   algorithm: PPO
   iterations: 100      # L: 51k env steps (HighwayEnv script: 50k)
