@@ -15,8 +15,9 @@ oracle:
   num_cpus: 1
   resources: {}      # e.g. {oracle: 1} to place workers on nodes offering that resource
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
-# Measured here (the 200-pair pool: `pifuzz fuzz --pairs 200 --seed 0 --workers 2`; 2 cores, tests
-# included), 72 iterations = 1.18M env steps, greedy expected reward over 20 ordinary episodes (the
+# Measured here (the 200-pair pool: `pifuzz fuzz --config configs/lunar-lander.yaml --pairs 200 --seed 0
+# --workers 2`; 2 cores, tests included; `pifuzz train --config configs/lunar-lander.yaml --mode M --seed S
+# --pool POOL`), 72 iterations = 1.18M env steps, greedy expected reward over 20 ordinary episodes (the
 # oracle's test) / stochastic ordinary-start return:
 #   standard, seed 0: 183 last test, >= 195 in 11 of the 12 tests from 459k steps on (peak 232) / 127.
 #   guided, seed 0:   130 last test, peak 174 at 786k steps, never 200 / 125.
