@@ -46,8 +46,8 @@ def pifuzz_metadata(schema: pa.Schema) -> dict[str, str]:
     return {k.decode()[len(META):]: v.decode() for k, v in raw.items() if k.startswith(META.encode())}
 
 
-def read_header(path: str | Path, kind: str, version: int) -> dict[str, str]:
-    """The pifuzz metadata of ``path``, checked to be of ``kind`` and schema ``version``."""
+def read_header(path: str | Path, kind: str, version: int | tuple[int, ...]) -> dict[str, str]:
+    """The pifuzz metadata of ``path``, checked to be of ``kind`` and schema ``version`` (or one of them)."""
     path = Path(path)
     try:
         schema = pq.read_schema(path)
@@ -58,9 +58,10 @@ def read_header(path: str | Path, kind: str, version: int) -> dict[str, str]:
     meta = pifuzz_metadata(schema)
     if meta.get("kind") != kind:
         raise PifuzzError(f"{path}: not a {kind} file (pifuzz.kind is {meta.get('kind')!r})")
-    if meta.get("schema_version") != str(version):
-        raise PifuzzError(
-            f"{path}: {kind} schema version {meta.get('schema_version')}; this pifuzz reads version {version}")
+    versions = (version,) if isinstance(version, int) else version
+    if meta.get("schema_version") not in map(str, versions):
+        raise PifuzzError(f"{path}: {kind} schema version {meta.get('schema_version')}; this pifuzz reads version "
+                          f"{' or '.join(map(str, versions))}")
     return meta
 
 

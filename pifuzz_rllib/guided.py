@@ -10,9 +10,11 @@ Data flow in an env runner:
    recorded by then). It tosses the p* coin in the sub-env's
    ``BugStartWrapper``; on heads the wrapper's next ``reset`` restores a state
    drawn uniformly from the batch instead of resetting.
-3. ``on_episode_start`` counts the bug-state starts and ``on_episode_end``
-   keeps the return of each episode from an ordinary start (the input of p*);
-   the trainer collects both with ``collect_runner_stats`` after every iteration.
+3. ``on_episode_start`` counts the bug-state starts, ``on_episode_end`` keeps
+   the return of each episode from an ordinary start (the input of p*) and
+   ``on_sample_end`` counts the env steps sampled in episodes from C (their
+   share of the training budget); the trainer collects all three with
+   ``collect_runner_stats`` after every iteration.
 
 RLlib never passes ``reset(options=...)``, hence the coin in the callback and
 the armed state in the wrapper.
@@ -86,6 +88,10 @@ class GuidedCallbacks(RLlibCallback):
         if not episode.custom_data.get(BUG_START):
             runner_stats(env_runner)["returns"].append(episode_return(episode, prev_episode_chunks or ()))
 
+    def on_sample_end(self, *, env_runner=None, samples=(), **kwargs) -> None:
+        # ``samples`` holds each episode chunk of this sample() once: its length is its env steps.
+        runner_stats(env_runner)["bug_start_steps"] += sum(len(e) for e in samples if e.custom_data.get(BUG_START))
+
 
 def episode_return(episode, prev_episode_chunks) -> float:
     """The whole episode's return: RLlib cuts episodes at sample() boundaries, and a chunk's
@@ -96,8 +102,12 @@ def episode_return(episode, prev_episode_chunks) -> float:
 def runner_stats(env_runner) -> dict[str, Any]:
     """The stats an env runner gathered since they were last collected (created on first use)."""
     if not hasattr(env_runner, "_pifuzz_stats"):
-        env_runner._pifuzz_stats = {"returns": [], "bug_starts": 0}
+        env_runner._pifuzz_stats = fresh_stats()
     return env_runner._pifuzz_stats
+
+
+def fresh_stats() -> dict[str, Any]:
+    return {"returns": [], "bug_starts": 0, "bug_start_steps": 0}
 
 
 def sub_envs(env_runner) -> list[gym.Env]:
@@ -124,13 +134,15 @@ def broadcast_starts(
     algo.env_runner_group.foreach_env_runner(send, remote_worker_ids=remote_ids, local_env_runner=remote_ids is None)
 
 
-def collect_runner_stats(algo) -> tuple[list[float], int]:
-    """Ordinary-start returns (in completion order, runner by runner) and bug starts since the last call."""
+def collect_runner_stats(algo) -> tuple[list[float], int, int]:
+    """Since the last call: ordinary-start returns (in completion order, runner by runner), bug starts, and
+    env steps sampled in episodes that began at a state of C."""
 
     def take(env_runner) -> dict[str, Any]:
         stats = runner_stats(env_runner)
-        env_runner._pifuzz_stats = {"returns": [], "bug_starts": 0}
+        env_runner._pifuzz_stats = fresh_stats()
         return stats
 
     parts = algo.env_runner_group.foreach_env_runner(take, local_env_runner=True)
-    return [r for p in parts for r in p["returns"]], sum(p["bug_starts"] for p in parts)
+    return ([r for p in parts for r in p["returns"]], sum(p["bug_starts"] for p in parts),
+            sum(p["bug_start_steps"] for p in parts))

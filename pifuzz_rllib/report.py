@@ -38,6 +38,7 @@ class RunSummary:
     env_steps: int
     ordinary_return: float  # the p* window's mean after the last iteration
     bug_starts: int
+    bug_start_steps: int | None  # env steps in episodes from C; None for train logs that did not record them
     c_unique: int
     c_total: int
     seconds: float
@@ -71,10 +72,24 @@ def summarise(folder: Path) -> RunSummary:
     return RunSummary(
         path=folder, domain=domain.name, mode=mode, seed=seed, iterations=last["iteration"],
         env_steps=last["env_steps"], ordinary_return=last["ordinary_return_mean"],
-        bug_starts=sum(r["bug_starts"] for r in rows), c_unique=last["c_unique"], c_total=last["c_total"],
+        bug_starts=sum(r["bug_starts"] for r in rows), bug_start_steps=_total(r["bug_start_steps"] for r in rows),
+        c_unique=last["c_unique"], c_total=last["c_total"],
         seconds=sum(r["seconds"] for r in rows),
         rewards=tuple(t.expected_reward for t in tests), bugs=tuple(t.bugs for t in tests),
     )
+
+
+def _total(values: Iterable[int | None]) -> int | None:
+    """The sum, or None if any value is unknown."""
+    values = list(values)
+    return None if any(v is None for v in values) else sum(values)
+
+
+def starts_cell(r: RunSummary) -> str:
+    """Bug-state starts, and the share of the run's env steps sampled in those episodes where it is known."""
+    if r.bug_start_steps is None or r.env_steps == 0:
+        return str(r.bug_starts)
+    return f"{r.bug_starts} ({r.bug_start_steps / r.env_steps:.0%})"
 
 
 def _checkpoint_run(folder: Path) -> tuple[str, int] | None:
@@ -125,12 +140,12 @@ def by_mode(runs: list[RunSummary]) -> dict[str, list[RunSummary]]:
 def markdown_table(runs: list[RunSummary]) -> str:
     """One row per run (the README's training table), then the mean ± sample SD over the runs of each mode."""
     lines = ["| domain | mode | seed | iterations (env steps) | ordinary return | expected reward, last test "
-             "| bug-state starts | C distinct / total | bugs per test (first → last) | wall s |",
+             "| bug-state starts (share of env steps) | C distinct / total | bugs per test (first → last) | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         last = f"{r.rewards[-1]:.2f}" if r.rewards else "-"
         lines.append(f"| {r.domain} | {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {r.ordinary_return:.2f} "
-                     f"| {last} | {r.bug_starts} | {r.c_unique} / {r.c_total} | {', '.join(map(str, r.bugs))} "
+                     f"| {last} | {starts_cell(r)} | {r.c_unique} / {r.c_total} | {', '.join(map(str, r.bugs))} "
                      f"| {r.seconds:.0f} |")
     lines.append("")
     lines.append("| mode | runs | ordinary return | expected reward, last test | bugs, last test | bugs per test |")

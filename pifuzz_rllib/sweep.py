@@ -17,7 +17,7 @@ from pifuzz_rllib.config import RunConfig
 from pifuzz_rllib.training import GuidedTraining
 
 REPORTED = ("iteration", "env_steps", "episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts",
-            "c_unique", "c_total", "tests_in_flight")
+            "bug_start_steps", "c_unique", "c_total", "tests_in_flight")
 
 
 def trial_dir(out: Path, mode: str, seed: int) -> Path:

@@ -63,6 +63,7 @@ from pifuzz_rllib.rllib_policy import (SNAPSHOT_SCHEMA, PolicySnapshot, snapshot
 
 MODES = ("guided", "standard")
 TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, SCHEMA_VERSION = "train-log", "run-state", "in-flight-test", 1
+TRAIN_LOG_VERSION = 2  # 2 added bug_start_steps; version 1 logs are read with it null (not recorded)
 TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
 IN_FLIGHT = "in-flight"  # checkpoints only
 
@@ -76,6 +77,7 @@ TRAIN_SCHEMA = pa.schema(
         ("window", pa.list_(pa.float64())),  # the last k ordinary returns: p* is computed from these
         ("p_star", pa.float64()),  # broadcast after this iteration (0 in standard mode)
         ("bug_starts", pa.int64()),  # episodes of this iteration that started at a state of C
+        ("bug_start_steps", pa.int64()),  # env steps of this iteration sampled in those episodes
         ("c_unique", pa.int64()),
         ("c_total", pa.int64()),
         ("test_submitted", pa.int64()),  # the test started after this iteration, or -1
@@ -252,7 +254,7 @@ class GuidedTraining:
         result = self.algo.train()
         self.iteration += 1
         self.env_steps = int(_metric(result, "num_env_steps_sampled_lifetime", self.env_steps))
-        returns, bug_starts = guided.collect_runner_stats(self.algo)
+        returns, bug_starts, bug_start_steps = guided.collect_runner_stats(self.algo)
         self.window.extend(returns)
         checkpoint_due = self.iteration % self.t.checkpoint_every == 0 or self.iteration == self.t.iterations
         waited = time.perf_counter()
@@ -270,7 +272,8 @@ class GuidedTraining:
             "episode_return_mean": _metric(result, "episode_return_mean", math.nan),
             "ordinary_return_mean": float(np.mean(self.window)) if self.window else math.nan,
             "returns": returns, "window": list(self.window), "p_star": p, "bug_starts": bug_starts,
-            "c_unique": unique, "c_total": total, "test_submitted": submitted, "tests_collected": collected,
+            "bug_start_steps": bug_start_steps, "c_unique": unique, "c_total": total, "test_submitted": submitted,
+            "tests_collected": collected,
             "tests_in_flight": len(self.in_flight), "seconds": time.perf_counter() - start,
             "test_wait_seconds": waited,
         }
@@ -279,7 +282,8 @@ class GuidedTraining:
             self._save(self.out)
         else:
             self._write_train_log(self.out)
-        for key in ("episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts", "c_unique", "c_total"):
+        for key in ("episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts", "bug_start_steps",
+                    "c_unique", "c_total"):
             self.tb.add_scalar(f"pifuzz/{key}", row[key], self.iteration)
         if checkpoint_due:
             self.checkpoint()
@@ -374,8 +378,7 @@ class GuidedTraining:
     def _write_train_log(self, folder: Path) -> None:
         """The train log, whose header also names the run's mode and seed (a run is readable before its
         first checkpoint)."""
-        write_table(folder / TRAIN_LOG, self.train_rows, TRAIN_SCHEMA, TRAIN_KIND, self.domain,
-                    mode=self.mode, seed=str(self.run.seed))
+        write_train_log(folder / TRAIN_LOG, self.train_rows, self.domain, mode=self.mode, seed=str(self.run.seed))
 
     def _restore(self, ckpt: Path) -> None:
         self.algo.restore_from_path(str((ckpt / "algorithm").resolve()))
@@ -383,7 +386,7 @@ class GuidedTraining:
         c = BugMultiset.load(ckpt / BUGS, self.domain).to_table()
         ray.get(self.store.replace.remote(c))
         self.records = read_log(ckpt / TEST_LOG, self.domain)
-        self.train_rows = read_table(ckpt / TRAIN_LOG, TRAIN_SCHEMA, TRAIN_KIND, self.domain)
+        self.train_rows = read_train_log(ckpt / TRAIN_LOG, self.domain)
         last = self.train_rows[-1]  # a checkpoint follows an iteration
         self.iteration, self.env_steps = last["iteration"], last["env_steps"]
         self.window.extend(last["window"])
@@ -406,8 +409,9 @@ class GuidedTraining:
 # -- files ---------------------------------------------------------------------
 
 
-def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, domain: Domain, **extra: str) -> None:
-    meta = header(kind, SCHEMA_VERSION, domain, **extra)
+def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, domain: Domain,
+                version: int = SCHEMA_VERSION, **extra: str) -> None:
+    meta = header(kind, version, domain, **extra)
     write_parquet(path, pa.Table.from_pylist(rows, schema=schema.with_metadata(meta)))
 
 
@@ -416,14 +420,26 @@ def read_table(path: Path, schema: pa.Schema, kind: str, domain: Domain) -> list
     return read_parquet(path, schema).to_pylist()
 
 
+TRAIN_SCHEMA_V1 = pa.schema([f for f in TRAIN_SCHEMA if f.name != "bug_start_steps"])
+
+
+def write_train_log(path: Path, rows: list[dict], domain: Domain, **extra: str) -> None:
+    write_table(path, rows, TRAIN_SCHEMA, TRAIN_KIND, domain, version=TRAIN_LOG_VERSION, **extra)
+
+
 def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
-    """The rows of a run's ``train-log.parquet``."""
-    return read_table(Path(path), TRAIN_SCHEMA, TRAIN_KIND, domain)
+    """The rows of a run's ``train-log.parquet`` (of either version; a version-1 log's bug_start_steps are None)."""
+    path = Path(path)
+    meta = read_header(path, TRAIN_KIND, (1, TRAIN_LOG_VERSION))
+    check_domain(path, meta, domain)
+    if meta["schema_version"] == str(TRAIN_LOG_VERSION):
+        return read_parquet(path, TRAIN_SCHEMA).to_pylist()
+    return [{**r, "bug_start_steps": None} for r in read_parquet(path, TRAIN_SCHEMA_V1).to_pylist()]
 
 
 def train_log_run(path: str | Path) -> tuple[str, int] | None:
     """(mode, seed) from a train log's header; None for a log written before the header held them."""
-    meta = read_header(Path(path), TRAIN_KIND, SCHEMA_VERSION)
+    meta = read_header(Path(path), TRAIN_KIND, (1, TRAIN_LOG_VERSION))
     return (meta["mode"], int(meta["seed"])) if "mode" in meta and "seed" in meta else None
 
 

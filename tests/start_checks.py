@@ -1,4 +1,5 @@
-"""A callback for the guided-training tests: checks every bug-state start against a fresh restore."""
+"""A callback for the guided-training tests: checks every bug-state start against a fresh restore
+and counts the env steps of those episodes step by step."""
 
 from __future__ import annotations
 
@@ -24,6 +25,18 @@ class StartChecks(GuidedAlgorithmCallbacks):
         first = np.asarray(episode.get_observations(0))
         key = state_key(canonical(domain, [state])[0])
         env_runner._start_checks.append((key, bool(np.array_equal(first, expected))))
+
+
+    def on_episode_step(self, *, episode, env_runner=None, **kwargs) -> None:
+        # Counted step by step, apart from the chunk lengths GuidedCallbacks sums at each sample's end.
+        if episode.custom_data.get(BUG_START):
+            env_runner._bug_steps_seen = getattr(env_runner, "_bug_steps_seen", 0) + 1
+
+
+def bug_steps_seen(algo) -> int:
+    """Env steps taken in episodes from C so far, over all runners, as counted by ``on_episode_step``."""
+    return sum(algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_bug_steps_seen", 0),
+                                                        local_env_runner=True))
 
 
 def start_checks(algo) -> list[tuple[str, bool]]:

@@ -59,10 +59,14 @@ def test_guided_run_starts_episodes_at_the_sampled_bug_states(tmp_path, pool_pat
         in_c = prefill(run)
         run.train()
         checks = start_checks.start_checks(run.algo)
+        bug_steps = start_checks.bug_steps_seen(run.algo)
     finally:
         run.stop()
     rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
     assert sum(r["bug_starts"] for r in rows) == len(checks) > 0
+    assert sum(r["bug_start_steps"] for r in rows) == bug_steps > 0  # their env steps, counted step by step
+    sampled = np.diff([0] + [r["env_steps"] for r in rows])
+    assert all(r["bug_start_steps"] <= n for r, n in zip(rows, sampled))  # a share of each iteration's steps
     assert all(matched for _, matched in checks)  # (a) RLlib's first observation is the restored state's
     assert {key for key, _ in checks} <= in_c  # every start is a state of C
 
@@ -92,7 +96,8 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
     finally:
         run.stop()
     rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
-    assert checks == [] and all(r["bug_starts"] == 0 and r["p_star"] == 0.0 for r in rows)  # (c)
+    assert checks == []  # (c)
+    assert all(r["bug_starts"] == r["bug_start_steps"] == 0 and r["p_star"] == 0.0 for r in rows)
     assert all(r["c_unique"] >= 10 for r in rows)  # C was there to draw from
     assert [r.iteration for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain)] == [2, 4]
 

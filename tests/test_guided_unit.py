@@ -32,7 +32,28 @@ def test_bug_starts_are_counted_at_the_start_and_their_returns_are_left_out():
     runner, callbacks = types.SimpleNamespace(), GuidedCallbacks()
     callbacks.on_episode_start(episode=episode, env_runner=runner)
     callbacks.on_episode_end(episode=episode, env_runner=runner, prev_episode_chunks=[])
-    assert runner_stats(runner) == {"returns": [], "bug_starts": 1}
+    assert runner_stats(runner) == {"returns": [], "bug_starts": 1, "bug_start_steps": 0}
+
+
+def chunk(steps: int, bug_start: bool) -> SingleAgentEpisode:
+    episode = SingleAgentEpisode()
+    episode.custom_data[BUG_START] = bug_start
+    episode.add_env_reset(observation=np.zeros(2))
+    for _ in range(steps):
+        episode.add_env_step(observation=np.zeros(2), action=0, reward=0.0)
+    return episode
+
+
+def test_the_env_steps_of_episodes_from_c_are_counted_per_sample_including_continued_chunks():
+    runner, callbacks = types.SimpleNamespace(), GuidedCallbacks()
+    bug, ordinary = chunk(3, True), chunk(5, False)
+    callbacks.on_sample_end(env_runner=runner, samples=[bug, ordinary, chunk(2, True)])
+    assert runner_stats(runner)["bug_start_steps"] == 3 + 2
+    later = bug.cut()  # the next sample() continues the episode in a new chunk that inherits custom_data
+    for _ in range(4):
+        later.add_env_step(observation=np.zeros(2), action=0, reward=0.0)
+    callbacks.on_sample_end(env_runner=runner, samples=[later, ordinary.cut()])
+    assert runner_stats(runner)["bug_start_steps"] == 5 + 4
 
 
 @pytest.fixture

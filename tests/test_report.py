@@ -14,8 +14,8 @@ from pifuzz_rllib.config import load_config, to_yaml
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.report import per_interval, reward_edges, run_folders, summarise
 from pifuzz_rllib.results import TestRecord, write_log
-from pifuzz_rllib.training import (STATE_KIND, STATE_SCHEMA, TRAIN_KIND, TRAIN_SCHEMA, read_train_log,
-                                   write_table)
+from pifuzz_rllib.training import (STATE_KIND, STATE_SCHEMA, TRAIN_KIND, TRAIN_SCHEMA_V1, read_train_log,
+                                   write_table, write_train_log)
 
 
 def test_policies_fall_into_half_open_intervals_and_the_last_holds_its_upper_edge():
@@ -45,10 +45,11 @@ def write_run(folder: Path, mode: str, seed: int, tests: list[tuple[float, int]]
     folder.mkdir(parents=True)
     (folder / "config.yaml").write_text(to_yaml(run))
     rows = [{"iteration": i, "env_steps": 100 * i, "episode_return_mean": 0.5, "ordinary_return_mean": 0.25 * i,
-             "returns": [], "window": [], "p_star": 0.0, "bug_starts": 3 * (mode == "guided"), "c_unique": i,
+             "returns": [], "window": [], "p_star": 0.0, "bug_starts": 3 * (mode == "guided"),
+             "bug_start_steps": 20 * (mode == "guided"), "c_unique": i,
              "c_total": 2 * i, "test_submitted": -1, "tests_collected": [], "tests_in_flight": 0, "seconds": 1.5,
              "test_wait_seconds": 0.0} for i in (1, 2)]
-    write_table(folder / "train-log.parquet", rows, TRAIN_SCHEMA, TRAIN_KIND, domain)
+    write_train_log(folder / "train-log.parquet", rows, domain)
     write_log(folder / "test-log.parquet", domain, [TestRecord(k, k + 1, 100 * (k + 1), r, b, list(range(b)), 5, 0, 1.0)
                                                     for k, (r, b) in enumerate(tests)])
     ckpt = folder / "checkpoints" / "iteration_000002"
@@ -63,6 +64,7 @@ def test_a_run_folder_is_summarised_from_its_logs_and_its_checkpoint(tmp_path):
     s = summarise(tmp_path / "r")
     assert (s.domain, s.mode, s.seed, s.iterations, s.env_steps) == ("dynamic-obstacles", "guided", 3, 2, 200)
     assert (s.ordinary_return, s.bug_starts, s.c_unique, s.c_total, s.seconds) == (0.5, 6, 2, 4, 3.0)
+    assert s.bug_start_steps == 40  # 20 in each of the 2 iterations
     assert (s.rewards, s.bugs) == ((0.5, 0.75), (4, 1))
 
 
@@ -72,8 +74,24 @@ def test_a_run_before_its_first_checkpoint_is_named_by_its_train_logs_header(tmp
     assert (summarise(tmp_path / "r").mode, summarise(tmp_path / "r").seed) == ("-", 4)  # an older log: unknown mode
     domain = load_config("configs/dynamic-obstacles.yaml").domain.build()
     rows = read_train_log(tmp_path / "r" / "train-log.parquet", domain)
-    write_table(tmp_path / "r" / "train-log.parquet", rows, TRAIN_SCHEMA, TRAIN_KIND, domain, mode="guided", seed="4")
+    write_train_log(tmp_path / "r" / "train-log.parquet", rows, domain, mode="guided", seed="4")
     assert (summarise(tmp_path / "r").mode, summarise(tmp_path / "r").seed) == ("guided", 4)
+
+
+def test_a_version_1_train_log_is_read_without_bug_start_steps_and_a_newer_one_is_refused(capsys, tmp_path):
+    write_run(tmp_path / "r", "guided", 3, [(0.5, 4)])
+    domain = load_config("configs/dynamic-obstacles.yaml").domain.build()
+    log = tmp_path / "r" / "train-log.parquet"
+    rows = [{k: v for k, v in r.items() if k != "bug_start_steps"} for r in read_train_log(log, domain)]
+    write_table(log, rows, TRAIN_SCHEMA_V1, TRAIN_KIND, domain, version=1)  # as pifuzz wrote it before
+    assert [r["bug_start_steps"] for r in read_train_log(log, domain)] == [None, None]
+    s = summarise(tmp_path / "r")
+    assert (s.bug_starts, s.bug_start_steps) == (6, None)
+    assert main(["summary", str(tmp_path / "r")]) == 0
+    assert "| 0.50 | 6 | 2 / 4 |" in capsys.readouterr().out  # no share where the log did not record it
+    write_table(log, rows, TRAIN_SCHEMA_V1, TRAIN_KIND, domain, version=3)
+    assert main(["summary", str(tmp_path / "r")]) == EXIT_BAD_INPUT
+    assert "train-log schema version 3; this pifuzz reads version 1 or 2" in capsys.readouterr().err
 
 
 def test_a_sweep_folder_stands_for_the_runs_inside_it(tmp_path):
@@ -91,7 +109,8 @@ def test_summary_prints_a_row_per_run_and_the_mean_over_seeds_per_mode(capsys, t
     write_run(tmp_path / "s" / "standard-seed0", "standard", 0, [(0.3, 7), (0.7, 9)])
     assert main(["summary", str(tmp_path / "s"), "--intervals", "2"]) == 0
     out = capsys.readouterr().out
-    assert "| dynamic-obstacles | guided | 1 | 2 (200) | 0.50 | 0.60 | 6 | 2 / 4 | 5, 4 | 3 |" in out
+    assert "| dynamic-obstacles | guided | 1 | 2 (200) | 0.50 | 0.60 | 6 (20%) | 2 / 4 | 5, 4 | 3 |" in out
+    assert "| dynamic-obstacles | standard | 0 | 2 (200) | 0.50 | 0.70 | 0 (0%) | 2 / 4 | 7, 9 | 3 |" in out
     # guided: last-test rewards 0.8, 0.6; last-test bugs 2, 4; all tests' bugs 6, 2, 5, 4 (sample SD)
     assert "| guided | 2 | 0.50 ± 0.00 | 0.70 ± 0.14 | 3.00 ± 1.41 | 4.25 ± 1.71 |" in out
     assert "| standard | 1 | 0.50 | 0.70 | 9.00 | 8.00 ± 1.41 |" in out
