@@ -60,6 +60,7 @@ from pifuzz_rllib.errors import PifuzzError
 _MODULE_IN_ALGORITHM = Path(COMPONENT_LEARNER_GROUP, COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID)
 # ... and the env runner's env-to-module connector pipeline.
 _ENV_TO_MODULE_IN_ALGORITHM = Path(COMPONENT_ENV_RUNNER, COMPONENT_ENV_TO_MODULE_CONNECTOR)
+ALGORITHM_IN_RUN_CHECKPOINT = "algorithm"  # a pifuzz train checkpoint (RUN/checkpoints/iteration_N) holds it here
 # The connectors of RLlib's default env-to-module pipeline: none changes an observation's values.
 _DEFAULT_ENV_TO_MODULE = frozenset({
     "AddObservationsFromEpisodesToBatch", "AddTimeDimToBatchAndZeroPad", "AddStatesFromEpisodesToBatch",
@@ -241,7 +242,8 @@ def _check_spaces(
 
 
 def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySnapshot:
-    """The policy in an Algorithm checkpoint (``algo.save_to_path()``) or an RLModule checkpoint dir.
+    """The policy in an Algorithm checkpoint (``algo.save_to_path()``), a ``pifuzz train`` checkpoint (which
+    holds one) or an RLModule checkpoint dir.
 
     If spaces are given, they must equal the ones the module was built for.
     An Algorithm checkpoint also gives the env runner's MeanStdFilter stats,
@@ -250,6 +252,8 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
     """
     if not Path(path).exists():
         raise PifuzzError(f"{path}: checkpoint not found")
+    if (Path(path) / ALGORITHM_IN_RUN_CHECKPOINT).is_dir():
+        path = Path(path) / ALGORITHM_IN_RUN_CHECKPOINT
     connectors = Path(path) / _ENV_TO_MODULE_IN_ALGORITHM
     try:
         module = RLModule.from_checkpoint(str(_module_dir(Path(path)).resolve()))

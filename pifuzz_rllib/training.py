@@ -58,8 +58,8 @@ from pifuzz_rllib.pool import Pool, read_pool
 from pifuzz_rllib.pstar import p_star
 from pifuzz_rllib.replay import restore_replay, save_replay
 from pifuzz_rllib.results import TestRecord, read_log, write_log
-from pifuzz_rllib.rllib_policy import (SNAPSHOT_SCHEMA, PolicySnapshot, snapshot_from_algorithm, snapshot_from_table,
-                                       snapshot_table)
+from pifuzz_rllib.rllib_policy import (ALGORITHM_IN_RUN_CHECKPOINT, SNAPSHOT_SCHEMA, PolicySnapshot,
+                                       snapshot_from_algorithm, snapshot_from_table, snapshot_table)
 
 MODES = ("guided", "standard")
 TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, SCHEMA_VERSION = "train-log", "run-state", "in-flight-test", 1
@@ -349,7 +349,7 @@ class GuidedTraining:
         tmp = final.with_name(f".{final.name}.tmp")
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
-        self.algo.save_to_path(str((tmp / "algorithm").resolve()))
+        self.algo.save_to_path(str((tmp / ALGORITHM_IN_RUN_CHECKPOINT).resolve()))
         save_replay(self.algo, tmp, self.domain)  # DQN: RLlib's checkpoint leaves the replay buffer out
         self._save(tmp)
         for job in self.in_flight:
@@ -381,7 +381,7 @@ class GuidedTraining:
         write_train_log(folder / TRAIN_LOG, self.train_rows, self.domain, mode=self.mode, seed=str(self.run.seed))
 
     def _restore(self, ckpt: Path) -> None:
-        self.algo.restore_from_path(str((ckpt / "algorithm").resolve()))
+        self.algo.restore_from_path(str((ckpt / ALGORITHM_IN_RUN_CHECKPOINT).resolve()))
         restore_replay(self.algo, ckpt, self.domain)
         c = BugMultiset.load(ckpt / BUGS, self.domain).to_table()
         ray.get(self.store.replace.remote(c))

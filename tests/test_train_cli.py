@@ -133,7 +133,7 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
 
 def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tmp_path):
     """``train.mean_std_filter``: the runners normalise observations; the oracle and checkpoints carry the stats."""
-    from pifuzz_rllib.rllib_policy import load_checkpoint
+    from pifuzz_rllib.rllib_policy import load_checkpoint, snapshot_table
 
     config = write_config(tmp_path, **{
         "train.mean_std_filter": True, "train.envs_per_env_runner": 2, "oracle.runs": 2,
@@ -149,6 +149,9 @@ def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tm
     snapshot = load_checkpoint(out / "checkpoints" / "iteration_000002" / "algorithm",
                                env.observation_space, env.action_space)
     assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 512  # both iterations' observations
+    # The run's checkpoint folder itself names the policy too: the same weights and filter stats.
+    run_checkpoint = load_checkpoint(out / "checkpoints" / "iteration_000002", env.observation_space, env.action_space)
+    assert snapshot_table(run_checkpoint).equals(snapshot_table(snapshot))
 
 
 def test_a_sweep_whose_trial_cannot_fit_the_local_ray_is_refused(ray_session, capsys, tmp_path):
