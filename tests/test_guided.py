@@ -105,6 +105,7 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
 def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_path):
     import os
     import signal
+    import time
 
     def probe(runner):
         return os.getpid(), [len(e.get_wrapper_attr("starts")) for e in guided.sub_envs(runner)]
@@ -117,7 +118,10 @@ def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_pat
         (pid, sizes), = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
         assert sizes == [run.t.starts_batch] * 2
         os.kill(pid, signal.SIGKILL)
-        for _ in range(10):  # RLlib notices the dead runner in train() and recreates it
+        # RLlib notices the dead runner in train() and restarts the actor; on a loaded machine the restart
+        # can outlast many train() calls (10 were not enough once), so the bound is time, not calls.
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:
             run.algo.train()
             now = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
             if now and now[0][0] != pid:
