@@ -19,13 +19,18 @@ oracle:
 # --workers 2`; 2 cores, tests included; `pifuzz train --config configs/lunar-lander.yaml --mode M --seed S
 # --pool POOL`), 72 iterations = 1.18M env steps, greedy expected reward over 20 ordinary episodes (the
 # oracle's test) / stochastic ordinary-start return:
-#   standard, seed 0: 183 last test, >= 195 in 11 of the 12 tests from 459k steps on (peak 232) / 127.
-#   guided, seed 0:   130 last test, peak 174 at 786k steps, never 200 / 125.
-#   guided, seed 1:   223 last test, >= 200 in the last 2 tests and at 721k (212) / 103.
-#   (Before checkpoints kept the test in flight, an earlier session, guided seed 0 gave 218 last test,
-#   >= 200 in the last 3 tests from 1.05M steps on (peak 231) / 126.)
-# The greedy policy solves it (200) at the end of the standard run and of one of the two guided ones; the
-# greedy score swings by up to about 200 from one test to the next, and the stochastic training return stays lower.
+#   standard, seed 0: 227 last test, >= 200 in the 9 tests from 655k steps on (peak 250) / 141.
+#   standard, seed 1: 246 last test, >= 200 in the 6 tests from 852k steps on (peak 256) / 122.
+#   guided, seed 0:   177 last test, <= 54 before it / 123.
+#   guided, seed 1:   -15 last test, never above 0 / 111: the greedy lander hovers (20 of 20 episodes reach the
+#     1000-step limit).
+#   guided, seed 0, 140 iterations (2.29M steps; iterations: 140, checkpoint_every: 14): hovered to 1.6M steps,
+#     then 244, 243, 238, 260, 241 from 1.72M on, 147 last test / 119.
+#   guided, seed 1, 140 iterations: past 0 from 1.03M steps, 184 last test (its peak), never 200 / 116.
+# The standard greedy policy solves it (200); guided runs, which start about a third of their episodes at bug
+# states (short, lost episodes; see the README's "Training"), hover first and did not solve it in 1.18M steps.
+# Before grad_clip and vf_loss_coeff (an earlier session): standard seed 0 183 last test (>= 195 in 11 of 12
+# tests from 459k on), guided seeds 0 and 1 130 and 223.
 train:
   algorithm: PPO
   iterations: 72       # L: 72 x 16384 = 1.18M env steps
@@ -50,5 +55,7 @@ train:
     clip_param: 0.2
     use_kl_loss: false
     vf_clip_param: 1000.0   # RLlib's default 10 clips value targets of LunarLander's scale (returns in the hundreds)
+    grad_clip: 0.5          # Stable-Baselines3's max_grad_norm (global norm), which rl-zoo's setting keeps
+    vf_loss_coeff: 0.5      # Stable-Baselines3's vf_coef
   pool: null           # none: fuzz one with the fuzz section before training
 seed: 0
