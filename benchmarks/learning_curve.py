@@ -14,10 +14,15 @@ the same seeds.
 
 ``--constants`` scores each constant action of a Discrete action space on the
 same seeds instead, without training: the baselines a learned policy must beat.
+``--checkpoint`` scores the greedy policy of a saved run instead (an RLlib or
+``pifuzz train`` checkpoint), and also counts the episodes that ran to the env's
+step limit (a LunarLander lander that hovers).
 
     python benchmarks/learning_curve.py --config configs/intersection.yaml --iterations 100 --every 10 \
         --set train.hyperparameters.gamma=0.95
     python benchmarks/learning_curve.py --config configs/highway.yaml --constants
+    python benchmarks/learning_curve.py --config configs/lunar-lander.yaml --episodes 20 \
+        --checkpoint RUN/checkpoints/iteration_000072
 """
 
 from __future__ import annotations
@@ -63,8 +68,18 @@ def schedule(first: int, then: int, k: int = 1):
 def score(policy, env, episodes: int) -> tuple[float, float, float, int]:
     """(mean return, its standard error, mean length, crashes) of ``policy`` over ``episodes`` episodes on
     seeds 1000, 1001, ..."""
-    returns, lengths, crashed = zip(*(play(policy, env, SCORING_SEEDS + i) for i in range(episodes)))
-    crashes = sum(crashed)
+    return summary(scored_episodes(policy, env, episodes))
+
+
+def scored_episodes(policy, env, episodes: int) -> list[tuple[float, int, bool]]:
+    """``play`` on seeds 1000, 1001, ...: (return, length, crashed) of each episode."""
+    return [play(policy, env, SCORING_SEEDS + i) for i in range(episodes)]
+
+
+def summary(results: list[tuple[float, int, bool]]) -> tuple[float, float, float, int]:
+    """(mean return, its standard error, mean length, crashes) of played episodes."""
+    returns, lengths, crashed = zip(*results)
+    episodes, crashes = len(results), sum(crashed)
     sem = float(np.std(returns, ddof=1) / np.sqrt(episodes)) if episodes > 1 else np.nan
     return float(np.mean(returns)), sem, float(np.mean(lengths)), crashes
 
@@ -97,6 +112,20 @@ def load_run(ap: argparse.ArgumentParser, config: str, items: list[str] | tuple[
         ap.exit(2, f"{ap.prog}: {e}\n")
 
 
+def score_checkpoint(path: str, env, episodes: int) -> None:
+    """Print the greedy policy's score on the scoring seeds, with the episodes that reached the step limit."""
+    from pifuzz_rllib.rllib_policy import load_checkpoint
+
+    policy = build_policy(load_checkpoint(path, env.observation_space, env.action_space), env.action_space)
+    results = scored_episodes(policy, env, episodes)
+    mean_return, sem, mean_length, crashes = summary(results)
+    lengths = [n for _, n, _ in results]
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    at_limit = f"{sum(n == limit for n in lengths)}/{episodes}" if limit else "-"
+    print("greedy", round(mean_return, 2), f"±{sem:.2f}", "len", round(mean_length, 1), "at the step limit", at_limit,
+          "crashes", f"{crashes}/{episodes}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", required=True)
@@ -105,6 +134,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--constants", action="store_true", help="score each constant action instead; no training")
     ap.add_argument("--stochastic", action="store_true", help="also score the sampled policy on the same seeds")
+    ap.add_argument("--checkpoint", help="score this checkpoint's greedy policy instead; no training")
     add_overrides(ap)
     args = ap.parse_args()
     run = load_run(ap, args.config, args.set)
@@ -117,6 +147,12 @@ def main() -> None:
             mean_return, sem, mean_length, crashes = score(lambda obs: np.full(len(obs), action), env, args.episodes)
             print("action", action, round(mean_return, 2), f"±{sem:.2f}", round(mean_length, 1),
                   f"{crashes}/{args.episodes}", flush=True)
+        return
+    if args.checkpoint:
+        try:
+            score_checkpoint(args.checkpoint, env, args.episodes)
+        except PifuzzError as e:
+            ap.exit(2, f"{ap.prog}: {e}\n")
         return
     start_ray(num_cpus=2)
     algo = algorithm_config(run, register_training_env(domain, run.seed)).build_algo()
