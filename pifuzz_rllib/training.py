@@ -415,11 +415,6 @@ def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, doma
     write_parquet(path, pa.Table.from_pylist(rows, schema=schema.with_metadata(meta)))
 
 
-def read_table(path: Path, schema: pa.Schema, kind: str, domain: Domain) -> list[dict]:
-    check_domain(path, read_header(path, kind, SCHEMA_VERSION), domain)
-    return read_parquet(path, schema).to_pylist()
-
-
 TRAIN_SCHEMA_V1 = pa.schema([f for f in TRAIN_SCHEMA if f.name != "bug_start_steps"])
 
 

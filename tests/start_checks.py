@@ -26,7 +26,6 @@ class StartChecks(GuidedAlgorithmCallbacks):
         key = state_key(canonical(domain, [state])[0])
         env_runner._start_checks.append((key, bool(np.array_equal(first, expected))))
 
-
     def on_episode_step(self, *, episode, env_runner=None, **kwargs) -> None:
         # Counted step by step, apart from the chunk lengths GuidedCallbacks sums at each sample's end.
         if episode.custom_data.get(BUG_START):
