@@ -48,15 +48,14 @@ def _fuzz_pool(config, policy, address: str | None, quiet: bool):
 
 def _fuzz(args: argparse.Namespace) -> None:
     from pifuzz_rllib.config import load_config
-    from pifuzz_rllib.policies import load_callable
     from pifuzz_rllib.pool import write_pool
 
     config = load_config(args.config, **_given({"fuzz.pairs": args.pairs, "fuzz.workers": args.workers,
                                                 "seed": args.seed}))
-    policy = load_callable(args.policy) if args.policy else None
+    domain = config.domain.build()
+    policy = _policy_source(args.policy, domain.make_env()) if args.policy else None
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
-    domain = config.domain.build()
     start = time.perf_counter()
     pool = _fuzz_pool(config, policy, args.address, args.quiet)
     pool.fuzz["policy"] = args.policy
@@ -69,7 +68,7 @@ def _fuzz(args: argparse.Namespace) -> None:
 
 
 def _policy_source(spec: str, env):
-    """What the oracle workers get for ``--policy``: a weight snapshot or a callable."""
+    """What the oracle or fuzzer workers get for ``--policy``: a weight snapshot or a callable."""
     from pifuzz_rllib.policies import is_checkpoint, load_callable
 
     if is_checkpoint(spec):
@@ -275,7 +274,8 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--config", required=True, help="run config, e.g. configs/lunar-lander.yaml")
     f.add_argument("--pairs", type=int, help="pool size (overrides fuzz.pairs)")
     f.add_argument("--seed", type=int, help="seed (overrides seed)")
-    f.add_argument("--policy", help="MODULE:FUNCTION, a callable obs -> action used for p_policy of the mutations")
+    f.add_argument("--policy", help="the policy of the p_policy mutations: an RLlib checkpoint directory (its "
+                   "actions are sampled) or MODULE:FUNCTION (obs -> action)")
     f.add_argument("--workers", type=int, help="parallel fuzzer runs on Ray (overrides fuzz.workers)")
     f.add_argument("--address", help="Ray cluster to run the workers on (default: a local Ray)")
     f.add_argument("--out", required=True, help="output Parquet file")

@@ -4,7 +4,8 @@ The seed pool starts from one reset state. Each iteration:
 
 1. pick a pool seed (probability ``p_seed``) or a fresh reset state;
 2. mutate it by 1..FMB-1 actions, each the policy's with probability
-   ``p_policy`` when a policy is given, a random action otherwise;
+   ``p_policy`` when a policy is given, a random action otherwise (a
+   weight snapshot samples its actions from a stream seeded by ``seed``);
 3. drop the candidate if its episode ended during the walk;
 4. keep it if the L2 distance from its observation to the nearest pool
    state's observation exceeds CT.
@@ -26,7 +27,7 @@ import numpy as np
 from pifuzz_rllib.config import FuzzConfig
 from pifuzz_rllib.domains.base import Domain
 from pifuzz_rllib.errors import NotRelaxable, PifuzzError
-from pifuzz_rllib.policies import Policy
+from pifuzz_rllib.policies import Policy, per_observation
 from pifuzz_rllib.pool import Pool
 
 SEED_BOUND = 2**31 - 1
@@ -73,12 +74,17 @@ def fuzz(
     domain: Domain,
     settings: FuzzConfig,
     seed: int,
-    policy: Policy | None = None,
+    policy: Policy | Any | None = None,
     progress: Callable[[int], Any] | None = None,
 ) -> Pool:
-    """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair."""
+    """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair.
+
+    ``policy``: a callable ``obs -> action``, or a ``rllib_policy.PolicySnapshot``.
+    """
     rng = np.random.default_rng(seed)
     env = domain.make_env()
+    if policy is not None:
+        policy = per_observation(policy, env.observation_space, env.action_space, seed)
     obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
     # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
     actions = copy.deepcopy(env.action_space)

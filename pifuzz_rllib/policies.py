@@ -67,6 +67,16 @@ def batched(fn: Policy) -> Callable[[Any], Any]:
     return batch_policy
 
 
+def per_observation(source: Any, observation_space, action_space, seed: int) -> Policy:
+    """``obs -> action`` for the fuzzer's policy moves: a callable as is; weights (``PolicySnapshot``) sample
+    the policy's exploration distribution from a stream seeded by ``seed`` (π-fuzz's policy moves are stochastic).
+    """
+    if callable(source):
+        return source
+    batch = resolve(source, observation_space, action_space, greedy=False, seed=seed)
+    return lambda obs: batch(np.asarray(obs)[None])[0]
+
+
 def resolve(source: Any, observation_space=None, action_space=None, greedy: bool = True, seed: int | None = None):
     """A batched policy (obs batch -> action batch) from what the user gave.
 

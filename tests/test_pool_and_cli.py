@@ -207,7 +207,7 @@ def test_a_failed_fuzz_keeps_the_existing_output(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("spec, fragment", [("nomodule_xyz:f", "cannot import"), ("os:nope", "no callable 'nope'"),
-                                            ("justaname", "expected MODULE:FUNCTION")])
+                                            ("justaname", "justaname: checkpoint not found")])
 def test_a_bad_policy_spec_gets_one_line(tmp_path, capsys, spec, fragment):
     code, err = run_cli(capsys, "fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--policy", spec,
                         "--out", str(tmp_path / "o.parquet"))

@@ -14,6 +14,7 @@ from ray.rllib.core.columns import Columns
 
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import read_parquet, write_parquet
+from pifuzz_rllib.policies import per_observation
 from pifuzz_rllib.rllib_policy import (SNAPSHOT_SCHEMA, build_policy, load_checkpoint, snapshot_from_algorithm,
                                        snapshot_from_table, snapshot_table)
 
@@ -104,6 +105,17 @@ def test_ppo_box_stochastic_is_seeded(ppo_pendulum):
     assert not np.allclose(a1, first(obs)), "each call draws new noise"
     assert not np.allclose(a1, build_policy(snapshot, space)(obs))
     assert all(space.contains(a) for a in a1)
+
+
+def test_the_fuzzers_policy_moves_sample_the_policy_one_observation_at_a_time(ppo_cartpole):
+    module = ppo_cartpole.get_module()
+    snapshot = snapshot_from_algorithm(ppo_cartpole)
+    obs = _obs(module.observation_space)
+    move = per_observation(snapshot, module.observation_space, module.action_space, seed=4)
+    batch = build_policy(snapshot, module.action_space, greedy=False, seed=4)
+    assert [move(o) for o in obs] == [batch(o[None])[0] for o in obs]  # the same seeded stream, row by row
+    assert {int(move(obs[0])) for _ in range(60)} == {0, 1}, "sampled, not the argmax"
+    assert per_observation(len, module.observation_space, module.action_space, seed=4) is len  # callables as given
 
 
 def test_policy_leaves_torch_global_rng_alone(ppo_pendulum):

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.config import load_config
 from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.fuzz_workers import fuzz_on_workers
+from pifuzz_rllib.pool import read_pool
 from pifuzz_rllib.results import read_log
+from pifuzz_rllib.rllib_policy import load_checkpoint
 from pifuzz_rllib.training import train_log_run
 
 CONFIGS = Path("configs")
@@ -130,10 +134,23 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
     assert row.startswith("| dynamic-obstacles | guided | 0 | 2 (") and len(tests) == 2
     assert f"| {tests[-1].expected_reward:.2f} |" in row and f"| {tests[0].bugs}, {tests[1].bugs} |" in row
 
+    # The run's checkpoint as the fuzzer's policy: on two workers, the pool its weights give.
+    checkpoint, fuzzed = out / "checkpoints" / "iteration_000002", tmp_path / "policy-pool.parquet"
+    assert main(["fuzz", "--config", str(config), "--pairs", "6", "--seed", "3", "--workers", "2",
+                 "--policy", str(checkpoint), "--out", str(fuzzed), "--quiet"]) == 0
+    domain = load_config(config).domain.build()
+    env = domain.make_env()
+    snapshot = load_checkpoint(checkpoint, env.observation_space, env.action_space)
+    settings = load_config(config).fuzz.model_copy(update={"pairs": 6})
+    by_policy = read_pool(fuzzed)
+    assert by_policy.fuzz["policy"] == str(checkpoint) and by_policy.fuzz["counters"]["env_steps"] > 0
+    np.testing.assert_array_equal(by_policy.obs, fuzz_on_workers(domain, settings, 3, 2, snapshot).obs)
+    assert not np.array_equal(by_policy.obs, fuzz_on_workers(domain, settings, 3, 2, None).obs)
+
 
 def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tmp_path):
     """``train.mean_std_filter``: the runners normalise observations; the oracle and checkpoints carry the stats."""
-    from pifuzz_rllib.rllib_policy import load_checkpoint, snapshot_table
+    from pifuzz_rllib.rllib_policy import snapshot_table
 
     config = write_config(tmp_path, **{
         "train.mean_std_filter": True, "train.envs_per_env_runner": 2, "oracle.runs": 2,
