@@ -8,9 +8,9 @@ length. Every ``--every`` iterations it also plays the greedy policy (what the
 oracle tests) for ``--episodes`` episodes on env seeds 1000, 1001, ... and
 prints their mean return with its standard error (±sem), their mean length,
 and the share of episodes that ended in a crash (``info["crashed"]``: the
-traffic domains). With ``--stochastic`` it also plays the policy's sampled
-actions (what ``pifuzz test --stochastic`` tests; seeded by the run seed) on
-the same seeds.
+traffic domains; ``n/a`` for envs that report none). With ``--stochastic``
+it also plays the policy's sampled actions (what ``pifuzz test --stochastic``
+tests; seeded by the run seed) on the same seeds.
 
 ``--constants`` scores each constant action of a Discrete action space on the
 same seeds instead, without training: the baselines a learned policy must beat.
@@ -44,17 +44,18 @@ from pifuzz_rllib.training import algorithm_config, register_training_env
 SCORING_SEEDS = 1000  # episode i is scored from env seed 1000 + i
 
 
-def play_from(policy, env, obs, gamma: float = 1.0) -> tuple[float, int, bool]:
+def play_from(policy, env, obs, gamma: float = 1.0) -> tuple[float, int, bool | None]:
     """(return discounted by ``gamma``, length, crashed) of ``policy`` (a batch of observations ->
-    actions) from the env's current state, whose observation is ``obs``, to the episode's end."""
+    actions) from the env's current state, whose observation is ``obs``, to the episode's end.
+    ``crashed`` is None for an env that reports no ``info["crashed"]``."""
     done, total, steps, info = False, 0.0, 0, {}
     while not done:
         obs, reward, terminated, truncated, info = env.step(policy(obs[None])[0])
         total, steps, done = total + gamma**steps * reward, steps + 1, terminated or truncated
-    return total, steps, bool(info.get("crashed", False))
+    return total, steps, None if info.get("crashed") is None else bool(info["crashed"])
 
 
-def play(policy, env, seed: int, gamma: float = 1.0) -> tuple[float, int, bool]:
+def play(policy, env, seed: int, gamma: float = 1.0) -> tuple[float, int, bool | None]:
     """``play_from`` reset ``seed``: one whole episode."""
     return play_from(policy, env, env.reset(seed=seed)[0], gamma)
 
@@ -65,23 +66,30 @@ def schedule(first: int, then: int, k: int = 1):
     return lambda obs: np.full(len(obs), first if next(step) < k else then)
 
 
-def score(policy, env, episodes: int) -> tuple[float, float, float, int]:
+def score(policy, env, episodes: int) -> tuple[float, float, float, int | None]:
     """(mean return, its standard error, mean length, crashes) of ``policy`` over ``episodes`` episodes on
     seeds 1000, 1001, ..."""
     return summary(scored_episodes(policy, env, episodes))
 
 
-def scored_episodes(policy, env, episodes: int) -> list[tuple[float, int, bool]]:
+def scored_episodes(policy, env, episodes: int) -> list[tuple[float, int, bool | None]]:
     """``play`` on seeds 1000, 1001, ...: (return, length, crashed) of each episode."""
     return [play(policy, env, SCORING_SEEDS + i) for i in range(episodes)]
 
 
-def summary(results: list[tuple[float, int, bool]]) -> tuple[float, float, float, int]:
-    """(mean return, its standard error, mean length, crashes) of played episodes."""
+def summary(results: list[tuple[float, int, bool | None]]) -> tuple[float, float, float, int | None]:
+    """(mean return, its standard error, mean length, crashes) of played episodes; crashes is None for an env
+    that reports none."""
     returns, lengths, crashed = zip(*results)
-    episodes, crashes = len(results), sum(crashed)
+    episodes = len(results)
+    crashes = None if all(c is None for c in crashed) else sum(bool(c) for c in crashed)
     sem = float(np.std(returns, ddof=1) / np.sqrt(episodes)) if episodes > 1 else np.nan
     return float(np.mean(returns)), sem, float(np.mean(lengths)), crashes
+
+
+def out_of(crashes: int | None, episodes: int) -> str:
+    """``crashes/episodes``, or ``n/a`` for an env that reports no crashes."""
+    return "n/a" if crashes is None else f"{crashes}/{episodes}"
 
 
 def overrides(items: list[str] | tuple[str, ...]) -> dict:
@@ -123,7 +131,7 @@ def score_checkpoint(path: str, env, episodes: int) -> None:
     limit = env.spec.max_episode_steps if env.spec is not None else None
     at_limit = f"{sum(n == limit for n in lengths)}/{episodes}" if limit else "-"
     print("greedy", round(mean_return, 2), f"±{sem:.2f}", "len", round(mean_length, 1), "at the step limit", at_limit,
-          "crashes", f"{crashes}/{episodes}", flush=True)
+          "crashes", out_of(crashes, episodes), flush=True)
 
 
 def main() -> None:
@@ -146,7 +154,7 @@ def main() -> None:
         for action in range(env.action_space.n):
             mean_return, sem, mean_length, crashes = score(lambda obs: np.full(len(obs), action), env, args.episodes)
             print("action", action, round(mean_return, 2), f"±{sem:.2f}", round(mean_length, 1),
-                  f"{crashes}/{args.episodes}", flush=True)
+                  out_of(crashes, args.episodes), flush=True)
         return
     if args.checkpoint:
         try:
@@ -169,7 +177,7 @@ def main() -> None:
                 policy = build_policy(snapshot, env.action_space, greedy=greedy, seed=run.seed)
                 mean_return, sem, mean_length, crashes = score(policy, env, args.episodes)
                 line += [label, round(mean_return, 2), f"±{sem:.2f}", round(mean_length, 1),
-                         f"{crashes}/{args.episodes}"]
+                         out_of(crashes, args.episodes)]
         print(*line, round(time.perf_counter() - start), flush=True)
     algo.stop()
 
