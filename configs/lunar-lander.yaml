@@ -22,18 +22,22 @@ oracle:
 #   standard, seed 0: 227 last test, >= 200 in the 9 tests from 655k steps on (peak 250) / 141.
 #   standard, seed 1: 246 last test, >= 200 in the 6 tests from 852k steps on (peak 256) / 122.
 #   standard, seed 2: 230 last test, >= 200 in 7 of the 11 tests from 524k steps on (135 at worst) / 135.
+#   standard, seed 3: 251 last test, >= 200 in the 10 tests from 590k steps on (peak 262) / 140.
+#   standard, seed 4: 232 last test, >= 200 in the 4 tests from 983k steps on (peak 237) / 122.
 #   guided, seed 0:   177 last test, <= 54 before it / 123.
 #   guided, seed 1:   -15 last test, never above 0 / 111: the greedy lander hovers (20 of 20 episodes reach the
 #     1000-step limit).
 #   guided, seed 2:   42 last test, -5.9 at best before it / 115 (14 of 20 episodes at the limit).
+#   guided, seed 3:   5 last test, never above 5 / 86 (20 of 20 at the limit).
+#   guided, seed 4:   114 last test, 27 at best before it / 100 (4 of 20 at the limit).
 #   guided on a pool fuzzed with standard seed 0's final policy (`pifuzz fuzz ... --policy CHECKPOINT`):
 #     seed 0 -15 last test (hovers) / 98; seed 1 225 last test, 79 the test before / 126.
 #   guided, seed 0, 140 iterations (2.29M steps; iterations: 140, checkpoint_every: 14): hovered to 1.6M steps,
 #     then 244, 243, 238, 260, 241 from 1.72M on, 147 last test / 119.
 #   guided, seed 1, 140 iterations: past 0 from 1.03M steps, 184 last test (its peak), never 200 / 116.
-# The standard greedy policy solves it (200) at all three seeds; guided runs, which start about a third of their
-# episodes at bug states (short, lost episodes; see the README's "Training"), hover first: one of five solved it
-# in 1.18M steps, at its last test.
+# The standard greedy policy solves it (200) at all five seeds; guided runs, which start about a third of their
+# episodes at bug states (short, lost episodes; see the README's "Training"), hover: none of the five seeds
+# reached 200 in 1.18M steps (one of the two runs on the policy-fuzzed pool did, at its last test).
 # Before grad_clip and vf_loss_coeff (an earlier session): standard seed 0 183 last test (>= 195 in 11 of 12
 # tests from 459k on), guided seeds 0 and 1 130 and 223.
 train:
