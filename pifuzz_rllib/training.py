@@ -64,6 +64,7 @@ from pifuzz_rllib.rllib_policy import (ALGORITHM_IN_RUN_CHECKPOINT, SNAPSHOT_SCH
 MODES = ("guided", "standard")
 TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, SCHEMA_VERSION = "train-log", "run-state", "in-flight-test", 1
 TRAIN_LOG_VERSION = 2  # 2 added bug_start_steps; version 1 logs are read with it null (not recorded)
+TRAIN_LOG_READABLE = (1, TRAIN_LOG_VERSION)
 TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
 IN_FLIGHT = "in-flight"  # checkpoints only
 
@@ -425,7 +426,7 @@ def write_train_log(path: Path, rows: list[dict], domain: Domain, **extra: str) 
 def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
     """The rows of a run's ``train-log.parquet`` (of either version; a version-1 log's bug_start_steps are None)."""
     path = Path(path)
-    meta = read_header(path, TRAIN_KIND, (1, TRAIN_LOG_VERSION))
+    meta = read_header(path, TRAIN_KIND, TRAIN_LOG_READABLE)
     check_domain(path, meta, domain)
     if meta["schema_version"] == str(TRAIN_LOG_VERSION):
         return read_parquet(path, TRAIN_SCHEMA).to_pylist()
@@ -434,7 +435,7 @@ def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
 
 def train_log_run(path: str | Path) -> tuple[str, int] | None:
     """(mode, seed) from a train log's header; None for a log written before the header held them."""
-    meta = read_header(Path(path), TRAIN_KIND, (1, TRAIN_LOG_VERSION))
+    meta = read_header(Path(path), TRAIN_KIND, TRAIN_LOG_READABLE)
     return (meta["mode"], int(meta["seed"])) if "mode" in meta and "seed" in meta else None
 
 
