@@ -51,6 +51,7 @@ from ray.rllib.core import (
 )
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
+from ray.rllib.env import INPUT_ENV_SINGLE_SPACES
 from ray.rllib.utils.filter import MeanStdFilter, RunningStat, _deserialize_ndarray, _serialize_ndarray
 from ray.rllib.utils.spaces.space_utils import unsquash_action
 
@@ -60,7 +61,9 @@ from pifuzz_rllib.errors import PifuzzError
 _MODULE_IN_ALGORITHM = Path(COMPONENT_LEARNER_GROUP, COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID)
 # ... and the env runner's env-to-module connector pipeline.
 _ENV_TO_MODULE_IN_ALGORITHM = Path(COMPONENT_ENV_RUNNER, COMPONENT_ENV_TO_MODULE_CONNECTOR)
-ALGORITHM_IN_RUN_CHECKPOINT = "algorithm"  # a pifuzz train checkpoint (RUN/checkpoints/iteration_N) holds it here
+# A pifuzz train checkpoint (RUN/checkpoints/iteration_N) holds the Algorithm checkpoint, and its policy as
+# typed rows (with the run's resolved config, from which the module is rebuilt).
+ALGORITHM_IN_RUN_CHECKPOINT, POLICY_IN_RUN_CHECKPOINT = "algorithm", "policy.parquet"
 # The connectors of RLlib's default env-to-module pipeline: none changes an observation's values.
 _DEFAULT_ENV_TO_MODULE = frozenset({
     "AddObservationsFromEpisodesToBatch", "AddTimeDimToBatchAndZeroPad", "AddStatesFromEpisodesToBatch",
@@ -215,15 +218,13 @@ def _filtered_space(observation_space: gym.spaces.Box, obs_filter: dict) -> gym.
     return gym.spaces.Box(-clip, clip, shape=observation_space.shape, dtype=observation_space.dtype)
 
 
-def _check_spaces(
-    path, module: RLModule, observation_space, action_space, obs_filter: dict | None, bare: bool
-) -> None:
-    built = (module.observation_space, module.action_space)
+def _check_spaces(path, snapshot: PolicySnapshot, observation_space, action_space, bare: bool) -> None:
+    built, obs_filter = (snapshot.spec.observation_space, snapshot.spec.action_space), snapshot.obs_filter
     if observation_space is not None and obs_filter is not None:
         observation_space = _filtered_space(observation_space, obs_filter)
     wanted = (
-        module.observation_space if observation_space is None else observation_space,
-        module.action_space if action_space is None else action_space,
+        built[0] if observation_space is None else observation_space,
+        built[1] if action_space is None else action_space,
     )
     if wanted != built:
         # A bare RLModule checkpoint of a filtered run lacks the filter's stats, and with them its output space.
@@ -242,9 +243,12 @@ def _check_spaces(
 
 
 def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySnapshot:
-    """The policy in an Algorithm checkpoint (``algo.save_to_path()``), a ``pifuzz train`` checkpoint (which
-    holds one) or an RLModule checkpoint dir.
+    """The policy in a ``pifuzz train`` checkpoint, an Algorithm checkpoint (``algo.save_to_path()``) or an
+    RLModule checkpoint dir.
 
+    A ``pifuzz train`` checkpoint is read from its typed files (``policy.parquet``, ``config.yaml``): no
+    pickle. RLlib's own checkpoints (and ``pifuzz train`` ones written before it kept ``policy.parquet``)
+    go through RLlib's loader, which unpickles: load only those you trust.
     If spaces are given, they must equal the ones the module was built for.
     An Algorithm checkpoint also gives the env runner's MeanStdFilter stats,
     if it filtered observations; a bare RLModule checkpoint holds none.
@@ -252,6 +256,12 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
     """
     if not Path(path).exists():
         raise PifuzzError(f"{path}: checkpoint not found")
+    if (Path(path) / POLICY_IN_RUN_CHECKPOINT).is_file():
+        from pifuzz_rllib.training import read_run_policy  # (training imports this module)
+
+        snapshot = read_run_policy(Path(path))
+        _check_spaces(path, snapshot, observation_space, action_space, bare=False)
+        return snapshot
     if (Path(path) / ALGORITHM_IN_RUN_CHECKPOINT).is_dir():
         path = Path(path) / ALGORITHM_IN_RUN_CHECKPOINT
     connectors = Path(path) / _ENV_TO_MODULE_IN_ALGORITHM
@@ -260,9 +270,22 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
         pipeline = ConnectorV2.from_checkpoint(str(connectors.resolve())) if connectors.is_dir() else None
     except Exception as e:  # RLlib raises many kinds (pickle, pyarrow, torch, ValueError)
         raise PifuzzError(_one_line(f"{path}: not an RLlib checkpoint: {type(e).__name__}: {e}")) from None
-    obs_filter = None if pipeline is None else _obs_filter_of(pipeline, str(path))
-    _check_spaces(path, module, observation_space, action_space, obs_filter, bare=pipeline is None)
-    return _snapshot_of(module, obs_filter)
+    snapshot = _snapshot_of(module, None if pipeline is None else _obs_filter_of(pipeline, str(path)))
+    _check_spaces(path, snapshot, observation_space, action_space, bare=pipeline is None)
+    return snapshot
+
+
+def snapshot_template(algo_config, observation_space: gym.Space, action_space: gym.Space) -> PolicySnapshot:
+    """The policy that an env runner of ``algo_config`` builds for an env of these spaces, with fresh weights
+    and filter stats: what a snapshot on disk of such a run must fit (``snapshot_from_table``).
+
+    Built as ``SingleAgentEnvRunner`` builds its pipeline and module, without Ray or an env.
+    """
+    spaces = {INPUT_ENV_SINGLE_SPACES: (observation_space, action_space)}
+    pipeline = algo_config.build_env_to_module_connector(spaces=spaces)
+    spaces[DEFAULT_MODULE_ID] = (pipeline.observation_space, action_space)
+    spec = algo_config.get_rl_module_spec(spaces=spaces, inference_only=True)
+    return _snapshot_of(_built(spec), _obs_filter_of(pipeline, "the run's env-to-module connectors"))
 
 
 class _SeededSampler:
@@ -284,9 +307,13 @@ class _SeededSampler:
         return actions
 
 
-def _build_module(snapshot: PolicySnapshot) -> RLModule:
+def _built(spec: RLModuleSpec) -> RLModule:
     with torch.random.fork_rng(devices=[]):  # the weight init would draw from torch's global RNG
-        module = dataclasses.replace(snapshot.spec, inference_only=True).build()
+        return spec.build()
+
+
+def _build_module(snapshot: PolicySnapshot) -> RLModule:
+    module = _built(dataclasses.replace(snapshot.spec, inference_only=True))
     if module.is_stateful():
         raise PifuzzError(f"RLModule {type(module).__name__}: recurrent modules are not supported")
     module.set_state(snapshot.state)  # TorchRLModule.set_state loads with strict=False

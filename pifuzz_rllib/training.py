@@ -24,7 +24,9 @@ A checkpoint (``checkpoints/iteration_NNNNNN/``) holds the Algorithm
 (``algo.save_to_path``), DQN's replay buffer (``replay``) and the run's own
 state: C, the p* window, both logs, the pool's path and digest, and the policy
 of the test in flight (``in-flight/test_NNNNNN.parquet``: its weights and filter
-stats). A checkpoint does not wait for that test: a resumed run resubmits it
+stats). Its current policy is also kept as typed rows (``policy.parquet``), with
+the resolved config it is rebuilt from: ``pifuzz test/fuzz --policy`` read those,
+not RLlib's pickles. A checkpoint does not wait for that test: a resumed run resubmits it
 and folds it in at the same iteration, so it neither loses nor repeats a bug or
 a test record, and when checkpoints are written does not change the run.
 """
@@ -48,7 +50,7 @@ import ray
 
 from pifuzz_rllib import guided
 from pifuzz_rllib.atomic import write_text
-from pifuzz_rllib.config import RunConfig, to_yaml
+from pifuzz_rllib.config import RunConfig, load_config, to_yaml
 from pifuzz_rllib.domains.base import Domain
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.files import check_domain, header, read_header, read_parquet, write_parquet
@@ -58,15 +60,17 @@ from pifuzz_rllib.pool import Pool, read_pool
 from pifuzz_rllib.pstar import p_star
 from pifuzz_rllib.replay import restore_replay, save_replay
 from pifuzz_rllib.results import TestRecord, read_log, write_log
-from pifuzz_rllib.rllib_policy import (ALGORITHM_IN_RUN_CHECKPOINT, SNAPSHOT_SCHEMA, PolicySnapshot,
-                                       snapshot_from_algorithm, snapshot_from_table, snapshot_table)
+from pifuzz_rllib.rllib_policy import (ALGORITHM_IN_RUN_CHECKPOINT, POLICY_IN_RUN_CHECKPOINT, SNAPSHOT_SCHEMA,
+                                       PolicySnapshot, snapshot_from_algorithm, snapshot_from_table, snapshot_table,
+                                       snapshot_template)
 
 MODES = ("guided", "standard")
-TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, SCHEMA_VERSION = "train-log", "run-state", "in-flight-test", 1
+TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, POLICY_KIND, SCHEMA_VERSION = (
+    "train-log", "run-state", "in-flight-test", "policy", 1)
 TRAIN_LOG_VERSION = 2  # 2 added bug_start_steps; version 1 logs are read with it null (not recorded)
 TRAIN_LOG_READABLE = (1, TRAIN_LOG_VERSION)
 TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
-IN_FLIGHT = "in-flight"  # checkpoints only
+IN_FLIGHT, CONFIG = "in-flight", "config.yaml"  # checkpoints only; the run's resolved config (also in the run folder)
 
 TRAIN_SCHEMA = pa.schema(
     [
@@ -229,7 +233,7 @@ class GuidedTraining:
             raise PifuzzError(f"{self.pool_path}: the pool changed since the checkpoint {ckpt} was written")
 
         self.out.mkdir(parents=True, exist_ok=True)
-        write_text(self.out / "config.yaml", to_yaml(run))
+        write_text(self.out / CONFIG, to_yaml(run))
         algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
         self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
@@ -352,6 +356,8 @@ class GuidedTraining:
         tmp.mkdir(parents=True)
         self.algo.save_to_path(str((tmp / ALGORITHM_IN_RUN_CHECKPOINT).resolve()))
         save_replay(self.algo, tmp, self.domain)  # DQN: RLlib's checkpoint leaves the replay buffer out
+        write_text(tmp / CONFIG, to_yaml(self.run))  # with the policy's rows: the policy, readable without pickle
+        write_snapshot(tmp / POLICY_IN_RUN_CHECKPOINT, snapshot_from_algorithm(self.algo), POLICY_KIND, self.domain)
         self._save(tmp)
         for job in self.in_flight:
             write_in_flight(tmp, job, self.domain)
@@ -439,12 +445,30 @@ def train_log_run(path: str | Path) -> tuple[str, int] | None:
     return (meta["mode"], int(meta["seed"])) if "mode" in meta and "seed" in meta else None
 
 
+def write_snapshot(path: Path, policy: PolicySnapshot, kind: str, domain: Domain, **extra: str) -> None:
+    meta = header(kind, SCHEMA_VERSION, domain, **extra)
+    write_parquet(path, snapshot_table(policy).replace_schema_metadata(meta))
+
+
+def policy_template(run: RunConfig) -> PolicySnapshot:
+    """The policy that ``run``'s env runners build, with fresh weights: what its saved policies must fit."""
+    domain = run.domain.build()
+    env = domain.make_env()
+    return snapshot_template(algorithm_config(run, env_name(domain)), env.observation_space, env.action_space)
+
+
+def read_run_policy(ckpt: Path) -> PolicySnapshot:
+    """The policy of a checkpoint, from its typed rows and the run's config (nothing is unpickled)."""
+    run = load_config(ckpt / CONFIG)
+    path = ckpt / POLICY_IN_RUN_CHECKPOINT
+    check_domain(path, read_header(path, POLICY_KIND, SCHEMA_VERSION), run.domain.build())
+    return snapshot_from_table(policy_template(run), read_parquet(path, SNAPSHOT_SCHEMA), str(path))
+
+
 def write_in_flight(ckpt: Path, job: InFlight, domain: Domain) -> None:
-    meta = header(IN_FLIGHT_KIND, SCHEMA_VERSION, domain, test=str(job.test), iteration=str(job.iteration),
-                  env_steps=str(job.env_steps))
-    table = snapshot_table(job.policy).replace_schema_metadata(meta)
     (ckpt / IN_FLIGHT).mkdir(exist_ok=True)
-    write_parquet(ckpt / IN_FLIGHT / f"test_{job.test:06d}.parquet", table)
+    write_snapshot(ckpt / IN_FLIGHT / f"test_{job.test:06d}.parquet", job.policy, IN_FLIGHT_KIND, domain,
+                   test=str(job.test), iteration=str(job.iteration), env_steps=str(job.env_steps))
 
 
 def read_in_flight(ckpt: Path, like: PolicySnapshot, domain: Domain) -> list[tuple[int, int, int, PolicySnapshot]]:

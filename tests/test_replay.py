@@ -16,6 +16,7 @@ from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.fuzzer import fuzz
 from pifuzz_rllib.pool import write_pool
 from pifuzz_rllib.replay import COUNTERS, EPISODES, buffer_state, buffer_tables
+from pifuzz_rllib.rllib_policy import ALGORITHM_IN_RUN_CHECKPOINT, load_checkpoint, snapshot_table
 from pifuzz_rllib.training import GuidedTraining, latest_checkpoint
 
 GOTO = {  # goto-object's DQN (uniform episode replay) in small batches, learning from the first iteration
@@ -53,6 +54,12 @@ def test_a_resumed_dqn_run_has_the_saved_replay_buffer_and_samples_as_it_would_h
     finally:
         run.stop()
     assert (latest_checkpoint(tmp_path / "run") / EPISODES).exists()
+    # The checkpoint's DQN policy, from its typed rows, is the one in RLlib's Algorithm checkpoint.
+    ckpt, env = latest_checkpoint(tmp_path / "run"), run.domain.make_env()
+    typed = load_checkpoint(ckpt, env.observation_space, env.action_space)
+    by_rllib = load_checkpoint(ckpt / ALGORITHM_IN_RUN_CHECKPOINT, env.observation_space, env.action_space)
+    assert typed.algorithm == "DQN" and typed.spec == by_rllib.spec
+    assert snapshot_table(typed).equals(snapshot_table(by_rllib))
 
     resumed = goto_run(tmp_path, resume=True)
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -166,9 +167,26 @@ def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tm
     snapshot = load_checkpoint(out / "checkpoints" / "iteration_000002" / "algorithm",
                                env.observation_space, env.action_space)
     assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 512  # both iterations' observations
-    # The run's checkpoint folder itself names the policy too: the same weights and filter stats.
+    # The run's checkpoint folder itself names the policy too: the same module, weights and filter stats.
     run_checkpoint = load_checkpoint(out / "checkpoints" / "iteration_000002", env.observation_space, env.action_space)
     assert snapshot_table(run_checkpoint).equals(snapshot_table(snapshot))
+    assert run_checkpoint.spec == snapshot.spec and run_checkpoint.obs_filter == snapshot.obs_filter
+
+    # It is read from the typed files: without RLlib's (pickled) Algorithm checkpoint, the same policy.
+    typed = tmp_path / "typed"
+    shutil.copytree(out / "checkpoints" / "iteration_000002", typed, ignore=shutil.ignore_patterns("algorithm"))
+    alone = load_checkpoint(typed, env.observation_space, env.action_space)
+    assert snapshot_table(alone).equals(snapshot_table(snapshot)) and alone.spec == snapshot.spec
+    assert alone.obs_filter == snapshot.obs_filter
+
+    # Rows that do not fit the module the config builds are refused in one line, and left as they were.
+    changed = yaml.safe_load((typed / "config.yaml").read_text())
+    changed["train"]["model"] = {"fcnet_hiddens": [8]}
+    (typed / "config.yaml").write_text(yaml.safe_dump(changed))
+    rows = (typed / "policy.parquet").read_bytes()
+    with pytest.raises(PifuzzError, match="policy.parquet: module/.* does not fit the run's module") as e:
+        load_checkpoint(typed, env.observation_space, env.action_space)
+    assert "\n" not in str(e.value) and (typed / "policy.parquet").read_bytes() == rows
 
 
 def test_a_sweep_whose_trial_cannot_fit_the_local_ray_is_refused(ray_session, capsys, tmp_path):
