@@ -229,18 +229,20 @@ def _sweep(args: argparse.Namespace) -> None:
 
 
 def _summary(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.report import has_rewards, interval_table, markdown_table, plot_figures, run_folders, summarise
+    from pifuzz_rllib.report import (checked_span, has_rewards, interval_table, markdown_table, plot_figures,
+                                     run_folders, summarise)
 
     if args.figure is not None and Path(args.figure).suffix.lstrip(".") not in FIGURE_FORMATS:
         raise PifuzzError(f"{args.figure}: the figure must end in one of .{', .'.join(FIGURE_FORMATS)}")
     if args.intervals < 1:
         raise PifuzzError(f"--intervals must be at least 1, got {args.intervals}")
+    span = None if args.reward_range is None else checked_span(args.reward_range)
     runs = [summarise(folder) for folder in run_folders(args.runs)]
     print(markdown_table(runs))
     if has_rewards(runs):
-        print(f"\n{interval_table(runs, args.intervals)}")
+        print(f"\n{interval_table(runs, args.intervals, span)}")
     if args.figure is not None:
-        plot_figures(runs, args.figure, args.intervals)
+        plot_figures(runs, args.figure, args.intervals, span)
         print(f"Fig. 1 and Fig. 2 -> {args.figure}")
 
 
@@ -325,6 +327,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--figure", help="write Fig. 1 (mean bugs per policy per expected-reward interval) and "
                                     f"Fig. 2 (policies per interval) to this file (.{', .'.join(FIGURE_FORMATS)})")
     s.add_argument("--intervals", type=int, default=5, help="expected-reward intervals of the figures")
+    s.add_argument("--reward-range", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                   help="the intervals span [LOW, HIGH] (default: all expected rewards); policies outside "
+                        "are left out, and counted")
     s.set_defaults(run=_summary)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)

@@ -2,7 +2,8 @@
 
 A run folder is what ``pifuzz train --out`` (or one trial of ``pifuzz sweep``) writes. Each test in
 its test log is one policy: the weights at that iteration, with their expected reward and their
-bug count. Over all runs of one domain, the expected rewards are cut into equal intervals:
+bug count. Over all runs of one domain, the expected rewards are cut into equal intervals
+(spanning all of them, or a given range: policies outside it are left out and counted):
 
 - Fig. 1: the mean number of bugs of the policies in each interval, per mode;
 - Fig. 2: the number of policies in each interval, per mode (how many policies each bar of
@@ -104,8 +105,17 @@ def _checkpoint_run(folder: Path) -> tuple[str, int] | None:
 # -- the figures' data (pure) ----------------------------------------------------
 
 
-def reward_edges(rewards: Iterable[float], intervals: int) -> np.ndarray:
-    """``intervals`` equal expected-reward intervals spanning all finite ``rewards``."""
+def checked_span(span: tuple[float, float]) -> tuple[float, float]:
+    low, high = span
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise PifuzzError(f"--reward-range needs finite LOW < HIGH, got {low:g} {high:g}")
+    return low, high
+
+
+def reward_edges(rewards: Iterable[float], intervals: int, span: tuple[float, float] | None = None) -> np.ndarray:
+    """``intervals`` equal expected-reward intervals spanning ``span`` (low, high), or all finite ``rewards``."""
+    if span is not None:
+        return np.linspace(*checked_span(span), intervals + 1)
     finite = [r for r in rewards if math.isfinite(r)]
     if not finite:
         raise PifuzzError("no tested policy has an expected reward to bin")
@@ -118,15 +128,21 @@ def reward_edges(rewards: Iterable[float], intervals: int) -> np.ndarray:
 def per_interval(rewards: Iterable[float], bugs: Iterable[int], edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(policies, mean bugs) in each interval [e_j, e_{j+1}); the last interval also holds its upper edge.
 
-    An interval without policies has mean NaN.
+    An interval without policies has mean NaN. Rewards outside [e_0, e_n] are left out (see ``outside``).
     """
     rewards, bugs = np.asarray(list(rewards), float), np.asarray(list(bugs), float)
-    keep = np.isfinite(rewards)
+    keep = (rewards >= edges[0]) & (rewards <= edges[-1])  # NaN fails both
     index = np.clip(np.searchsorted(edges, rewards[keep], side="right") - 1, 0, len(edges) - 2)
     policies = np.bincount(index, minlength=len(edges) - 1)
     total = np.bincount(index, weights=bugs[keep], minlength=len(edges) - 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return policies, np.where(policies > 0, total / policies, np.nan)
+
+
+def outside(rewards: Iterable[float], edges: np.ndarray) -> int:
+    """How many finite rewards lie outside [e_0, e_n]: the policies the intervals leave out."""
+    rewards = np.asarray(list(rewards), float)
+    return int(np.sum(np.isfinite(rewards) & ((rewards < edges[0]) | (rewards > edges[-1]))))
 
 
 def by_mode(runs: list[RunSummary]) -> dict[str, list[RunSummary]]:
@@ -170,14 +186,19 @@ def has_rewards(runs: list[RunSummary]) -> bool:
     return len({r.domain for r in runs}) == 1 and any(math.isfinite(x) for r in runs for x in r.rewards)
 
 
-def figure_data(runs: list[RunSummary], intervals: int) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """The reward edges, and per mode (policies, mean bugs) per interval: Fig. 2 and Fig. 1."""
+def figure_data(runs: list[RunSummary], intervals: int, span: tuple[float, float] | None = None
+                ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, int]]]:
+    """The reward edges, and per mode (policies, mean bugs) per interval (Fig. 2 and Fig. 1) and the number
+    of its policies outside the edges."""
     domains = {r.domain for r in runs}
     if len(domains) != 1:
         raise PifuzzError(f"the figures bin expected rewards of one domain; these runs are of {sorted(domains)}")
-    edges = reward_edges((x for r in runs for x in r.rewards), intervals)
-    return edges, {mode: per_interval((x for r in group for x in r.rewards), (b for r in group for b in r.bugs), edges)
-                   for mode, group in by_mode(runs).items()}
+    edges = reward_edges((x for r in runs for x in r.rewards), intervals, span)
+    data = {}
+    for mode, group in by_mode(runs).items():
+        rewards = [x for r in group for x in r.rewards]
+        data[mode] = (*per_interval(rewards, (b for r in group for b in r.bugs), edges), outside(rewards, edges))
+    return edges, data
 
 
 def interval_labels(edges: np.ndarray) -> list[str]:
@@ -185,19 +206,23 @@ def interval_labels(edges: np.ndarray) -> list[str]:
     return [f"[{a:.3g}, {b:.3g}{c}" for a, b, c in zip(edges, edges[1:], closing)]
 
 
-def interval_table(runs: list[RunSummary], intervals: int) -> str:
-    """Fig. 1 and Fig. 2 as a table: per expected-reward interval and mode, the policies and their mean bugs."""
-    edges, data = figure_data(runs, intervals)
+def interval_table(runs: list[RunSummary], intervals: int, span: tuple[float, float] | None = None) -> str:
+    """Fig. 1 and Fig. 2 as a table: per expected-reward interval and mode, the policies and their mean bugs
+    (and a last row with the policies outside the intervals, if some are)."""
+    edges, data = figure_data(runs, intervals, span)
     head = "| expected reward | " + " | ".join(f"{m}: policies | {m}: mean bugs" for m in data) + " |"
     lines = [head, "|---" * (1 + 2 * len(data)) + "|"]
     for j, label in enumerate(interval_labels(edges)):
         cells = [f"{policies[j]} | {'-' if policies[j] == 0 else f'{mean_bugs[j]:.2f}'}"
-                 for policies, mean_bugs in data.values()]
+                 for policies, mean_bugs, _ in data.values()]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if any(left_out for *_, left_out in data.values()):
+        lines.append("| outside, left out | " + " | ".join(f"{left_out} | -" for *_, left_out in data.values()) + " |")
     return "\n".join(lines)
 
 
-def plot_figures(runs: list[RunSummary], path: str | Path, intervals: int) -> None:
+def plot_figures(runs: list[RunSummary], path: str | Path, intervals: int,
+                 span: tuple[float, float] | None = None) -> None:
     """Fig. 1 (mean bugs per interval) above Fig. 2 (policies per interval), one bar per mode, to ``path``."""
     import matplotlib
 
@@ -205,13 +230,14 @@ def plot_figures(runs: list[RunSummary], path: str | Path, intervals: int) -> No
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    edges, data = figure_data(runs, intervals)
+    edges, data = figure_data(runs, intervals, span)
     groups = by_mode(runs)
     width = 0.8 / len(data)
     fig, (bugs_ax, count_ax) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    for k, (mode, (policies, mean_bugs)) in enumerate(data.items()):
+    for k, (mode, (policies, mean_bugs, left_out)) in enumerate(data.items()):
         x = np.arange(intervals) + (k - (len(data) - 1) / 2) * width
         runs_label = f"{len(groups[mode])} run{'s' if len(groups[mode]) > 1 else ''}"
+        runs_label += f", {left_out} polic{'y' if left_out == 1 else 'ies'} outside the range" if left_out else ""
         bugs_ax.bar(x, np.nan_to_num(mean_bugs), width, label=f"{mode} ({runs_label})")
         count_ax.bar(x, policies, width, label=mode)
     bugs_ax.set(ylabel="mean bugs per policy", title=f"{runs[0].domain}: bugs per expected-reward interval")

@@ -12,7 +12,7 @@ import pytest
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.config import load_config, to_yaml
 from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.report import per_interval, reward_edges, run_folders, summarise
+from pifuzz_rllib.report import outside, per_interval, reward_edges, run_folders, summarise
 from pifuzz_rllib.results import TestRecord, write_log
 from pifuzz_rllib.training import (STATE_KIND, STATE_SCHEMA, TRAIN_KIND, TRAIN_SCHEMA_V1, read_train_log,
                                    write_table, write_train_log)
@@ -28,6 +28,18 @@ def test_policies_fall_into_half_open_intervals_and_the_last_holds_its_upper_edg
 def test_an_interval_without_policies_has_no_mean():
     policies, mean_bugs = per_interval([0.1], [3], np.array([0.0, 0.5, 1.0]))
     assert policies.tolist() == [1, 0] and mean_bugs[0] == 3 and math.isnan(mean_bugs[1])
+
+
+def test_a_reward_range_fixes_the_edges_and_leaves_out_the_policies_outside_it():
+    edges = reward_edges([-2442.0, 10.0, 200.0], 2, span=(0.0, 100.0))
+    assert edges.tolist() == [0.0, 50.0, 100.0]
+    rewards = [-2442.0, 0.0, 49.0, 50.0, 100.0, 100.5, math.nan]
+    policies, mean_bugs = per_interval(rewards, [90, 1, 3, 5, 7, 50, 60], edges)
+    assert policies.tolist() == [2, 2] and mean_bugs.tolist() == [2.0, 6.0]  # (1 + 3) / 2, (5 + 7) / 2
+    assert outside(rewards, edges) == 2  # -2442 and 100.5; NaN is untested, not outside
+    for bad in [(1.0, 1.0), (2.0, 1.0), (math.nan, 1.0), (-math.inf, 1.0)]:
+        with pytest.raises(PifuzzError, match="--reward-range needs finite LOW < HIGH"):
+            reward_edges([0.0], 2, span=bad)
 
 
 def test_reward_edges_span_the_tested_rewards():
@@ -116,6 +128,13 @@ def test_summary_prints_a_row_per_run_and_the_mean_over_seeds_per_mode(capsys, t
     assert "| standard | 1 | 0.50 | 0.70 | 9.00 | 8.00 ± 1.41 |" in out
     # Fig. 1 and Fig. 2 as a table: rewards span [0.2, 0.8]; guided 0.2, 0.4 (bugs 6, 5) | 0.6, 0.8 (4, 2)
     assert "| [0.2, 0.5) | 2 | 5.50 | 1 | 7.00 |" in out and "| [0.5, 0.8] | 2 | 3.00 | 1 | 9.00 |" in out
+    assert "outside" not in out
+
+    # A fixed range: guided 0.4, 0.6 (bugs 5, 4) | none; 0.2 and 0.8 outside. standard 0.3 (7) | none; 0.7 out.
+    assert main(["summary", str(tmp_path / "s"), "--intervals", "2", "--reward-range", "0.25", "0.65"]) == 0
+    out = capsys.readouterr().out
+    assert "| [0.25, 0.45) | 1 | 5.00 | 1 | 7.00 |" in out and "| [0.45, 0.65] | 1 | 4.00 | 0 | - |" in out
+    assert "| outside, left out | 2 | - | 1 | - |" in out
 
 
 def test_the_figure_is_written_and_a_bad_request_keeps_what_was_on_disk(capsys, tmp_path):
@@ -128,6 +147,7 @@ def test_the_figure_is_written_and_a_bad_request_keeps_what_was_on_disk(capsys, 
     before = figure.read_bytes()
     for argv, fragment in [([str(tmp_path / "a"), str(tmp_path / "c")], "one domain"),
                            ([str(tmp_path / "a"), "--intervals", "0"], "--intervals"),
+                           ([str(tmp_path / "a"), "--reward-range", "1", "0"], "--reward-range"),
                            ([str(tmp_path / "nothing")], "not a run folder")]:
         capsys.readouterr()
         assert main(["summary", *argv, "--figure", str(figure)]) == EXIT_BAD_INPUT
