@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
+import signal
 import time
 
 import numpy as np
@@ -104,9 +106,6 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
 
 
 def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_path):
-    import os
-    import signal
-
     def probe(runner):
         return os.getpid(), [len(e.get_wrapper_attr("starts")) for e in guided.sub_envs(runner)]
 
