@@ -450,9 +450,9 @@ def write_snapshot(path: Path, policy: PolicySnapshot, kind: str, domain: Domain
     write_parquet(path, snapshot_table(policy).replace_schema_metadata(meta))
 
 
-def policy_template(run: RunConfig) -> PolicySnapshot:
-    """The policy that ``run``'s env runners build, with fresh weights: what its saved policies must fit."""
-    domain = run.domain.build()
+def policy_template(run: RunConfig, domain: Domain) -> PolicySnapshot:
+    """The policy that ``run``'s env runners build (``domain`` is ``run``'s), with fresh weights: what its
+    saved policies must fit."""
     env = domain.make_env()
     return snapshot_template(algorithm_config(run, env_name(domain)), env.observation_space, env.action_space)
 
@@ -460,9 +460,9 @@ def policy_template(run: RunConfig) -> PolicySnapshot:
 def read_run_policy(ckpt: Path) -> PolicySnapshot:
     """The policy of a checkpoint, from its typed rows and the run's config (nothing is unpickled)."""
     run = load_config(ckpt / CONFIG)
-    path = ckpt / POLICY_IN_RUN_CHECKPOINT
-    check_domain(path, read_header(path, POLICY_KIND, SCHEMA_VERSION), run.domain.build())
-    return snapshot_from_table(policy_template(run), read_parquet(path, SNAPSHOT_SCHEMA), str(path))
+    domain, path = run.domain.build(), ckpt / POLICY_IN_RUN_CHECKPOINT
+    check_domain(path, read_header(path, POLICY_KIND, SCHEMA_VERSION), domain)
+    return snapshot_from_table(policy_template(run, domain), read_parquet(path, SNAPSHOT_SCHEMA), str(path))
 
 
 def write_in_flight(ckpt: Path, job: InFlight, domain: Domain) -> None:
