@@ -33,17 +33,19 @@ def _fuzz_pool(config, policy, address: str | None, quiet: bool):
     from pifuzz_rllib.fuzzer import fuzz
 
     domain = config.domain.build()
+    spec = config.fuzz.solvable_by
+    reference = None if spec is None else _policy_source(spec, domain.make_env())
     with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=quiet) as bar:
         def progress(n: int) -> None:
             bar.update(n - bar.n)
 
         if config.fuzz.workers == 1 and not address:
-            return fuzz(domain, config.fuzz, config.seed, policy, progress)
+            return fuzz(domain, config.fuzz, config.seed, policy, progress, reference)
         from pifuzz_rllib.fuzz_workers import fuzz_on_workers
         from pifuzz_rllib.ray_session import start_ray
 
         start_ray(address)
-        return fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress)
+        return fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress, reference)
 
 
 def _fuzz(args: argparse.Namespace) -> None:
@@ -51,7 +53,9 @@ def _fuzz(args: argparse.Namespace) -> None:
     from pifuzz_rllib.pool import write_pool
 
     config = load_config(args.config, **_given({"fuzz.pairs": args.pairs, "fuzz.workers": args.workers,
-                                                "seed": args.seed}))
+                                                "fuzz.solvable_by": args.solvable_by,
+                                                "fuzz.solvable_runs": args.solvable_runs,
+                                                "fuzz.guard": True if args.guard else None, "seed": args.seed}))
     domain = config.domain.build()
     policy = _policy_source(args.policy, domain.make_env()) if args.policy else None
     if not Path(args.out).parent.is_dir():
@@ -65,6 +69,12 @@ def _fuzz(args: argparse.Namespace) -> None:
         f"{len(pool)} pairs for {domain.name} in {time.perf_counter() - start:.1f} s "
         f"({c['iterations']} iterations, {c['env_steps']} env steps) -> {args.out}"
     )
+    if config.fuzz.guard:
+        print(f"guard: {c['guarded']} novel states refused")
+    if config.fuzz.solvable_by:
+        tried = len(pool) + c["not_solvable"]
+        print(f"solvable by {config.fuzz.solvable_by}: kept {len(pool)} of {tried} novel states "
+              f"({len(pool) / tried:.0%}; {config.fuzz.solvable_runs} runs each, {c['solvable_env_steps']} env steps)")
 
 
 def _policy_source(spec: str, env):
@@ -94,7 +104,8 @@ def _test(args: argparse.Namespace) -> None:
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
     given = {"oracle.runs": args.runs, "oracle.batch": args.batch, "oracle.discount": args.discount,
-             "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes, "seed": args.seed}
+             "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes,
+             "oracle.verdict": args.verdict, "seed": args.seed}
     given.update({"oracle.greedy": False} if args.stochastic else {})
     given.update({"oracle.early_exit": False} if args.no_early_exit else {})
     given = _given(given)
@@ -119,16 +130,25 @@ def _test(args: argparse.Namespace) -> None:
         pending = oracle.submit(source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}",
                                 progress=True)
         result = pending.result(progress=lambda n: bar.update(n - bar.n))
+    from pifuzz_rllib.oracle import VERDICTS
+
     summary = {"pairs": len(result.results), "bugs": len(result.bugs), "runs": result.runs,
-               "env_steps": result.env_steps, "seconds": result.seconds, "expected_reward": result.expected_reward}
+               "env_steps": result.env_steps, "seconds": result.seconds, "expected_reward": result.expected_reward,
+               "bugs_by_verdict": {v: len(result.bugs_by(v)) for v in VERDICTS}, "outcomes": result.outcome_counts()}
     write_results(args.out, result, pool.domain, {"policy": args.policy, "pool": str(args.pool),
                                                    "workers": len(oracle.workers),
                                                    "settings": dataclasses.asdict(settings), "summary": summary})
     expected = f", expected reward {result.expected_reward:.2f}" if result.reset_returns else ""
     print(
-        f"{summary['pairs']} pairs, {summary['bugs']} bugs, {result.runs} runs, {result.env_steps} env steps "
-        f"in {result.seconds:.1f} s ({result.env_steps / result.seconds:.0f} env steps/s){expected} -> {args.out}"
+        f"{summary['pairs']} pairs, {summary['bugs']} bugs ({settings.verdict} verdict), {result.runs} runs, "
+        f"{result.env_steps} env steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:.0f} env "
+        f"steps/s){expected} -> {args.out}"
     )
+    print("bugs by verdict: " + ", ".join(f"{v} {n}" for v, n in summary["bugs_by_verdict"].items()))
+    for side, label in (("s", "runs from s"), ("s_relaxed", "runs from s'"), ("reset", "episodes from resets")):
+        counts = summary["outcomes"][side]
+        if sum(counts.values()):
+            print(f"{label}: " + ", ".join(f"{n} {o}" for o, n in counts.items()))
 
 
 def _train_pool(config, out: Path, given: str | None, address: str | None, quiet: bool) -> Path:
@@ -279,6 +299,13 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--policy", help="the policy of the p_policy mutations: an RLlib checkpoint directory (its "
                    "actions are sampled) or MODULE:FUNCTION (obs -> action)")
     f.add_argument("--workers", type=int, help="parallel fuzzer runs on Ray (overrides fuzz.workers)")
+    f.add_argument("--solvable-by", metavar="POLICY", help="keep a state only if this policy (MODULE:FUNCTION or "
+                   "checkpoint, greedy) succeeds from it in one of --solvable-runs runs (fuzz.solvable_by)")
+    f.add_argument("--solvable-runs", type=int, metavar="M",
+                   help="runs per state for --solvable-by (fuzz.solvable_runs)")
+    f.add_argument("--guard", action="store_true",
+                   help="apply the domain's π-fuzz guard (fuzz.guard; lunar-lander: the lander at least H/6 "
+                        "above the pad)")
     f.add_argument("--address", help="Ray cluster to run the workers on (default: a local Ray)")
     f.add_argument("--out", required=True, help="output Parquet file")
     f.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -296,6 +323,9 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--discount", type=float, help="γ of the return (oracle.discount; 1: undiscounted)")
     t.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
     t.add_argument("--no-early-exit", action="store_true", help="do all N runs of every pair")
+    t.add_argument("--verdict", choices=["return", "return_solved", "outcome"],
+                   help="the verdict that counts (oracle.verdict): the paper's return comparison, that with the run "
+                        "from s solved, or π-fuzz's success-versus-failure")
     t.add_argument("--batch", type=int, help="live episodes per worker (oracle.batch)")
     t.add_argument("--reset-episodes", type=int, help="episodes from resets for the expected reward")
     t.add_argument("--address", help="Ray cluster to join (default: a local Ray)")

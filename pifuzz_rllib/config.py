@@ -55,6 +55,12 @@ class FuzzConfig(_Strict):
     p_seed: float = Field(0.8, ge=0, le=1, description="probability to mutate a pool seed, not a fresh reset state")
     p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
     workers: int = Field(1, ge=1, description="fuzzer runs in parallel on Ray; the pool is their union")
+    guard: bool = Field(False, description="keep only states that pass the domain's π-fuzz guard (lunar-lander: "
+                        "the lander at least H/6 above the pad)")
+    solvable_by: str | None = Field(
+        None, description="keep only states from which this reference policy (MODULE:FUNCTION or checkpoint) "
+        "succeeds in at least one of solvable_runs runs")
+    solvable_runs: int = Field(3, ge=1, description="M: runs of the solvable_by policy per candidate state")
     stall_iterations: int = Field(
         500_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
     )
@@ -66,7 +72,10 @@ class OracleConfig(_Strict):
     runs: int = Field(5, ge=1, description="N: paired runs from s and s' per pair")
     discount: float = Field(1.0, gt=0, le=1, description="γ of the return; 1: undiscounted")
     greedy: bool = Field(True, description="greedy actions (argmax / mean), or sampled ones")
-    early_exit: bool = Field(True, description="stop a pair at its first run with r(τ'_i) >= r(τ_i)")
+    early_exit: bool = Field(True, description="stop a pair at its first run by which every verdict is settled")
+    verdict: Literal["return", "return_solved", "outcome"] = Field(
+        "return", description="the verdict that counts (the bugs of a test, and what enters C): the paper's "
+        "r(τ'_i) < r(τ_i) for all i; that and every run from s solved; or success from s and not from s'")
     batch: int = Field(64, ge=2, description="live episodes per worker, stepped in lockstep")
     workers: int | None = Field(
         None, ge=1, description="K oracle workers; default: as many as the free CPUs of the cluster hold")
@@ -78,7 +87,7 @@ class OracleConfig(_Strict):
         from pifuzz_rllib.oracle import OracleSettings
 
         return OracleSettings(runs=self.runs, seed=seed, discount=self.discount, greedy=self.greedy,
-                              early_exit=self.early_exit, batch=self.batch)
+                              early_exit=self.early_exit, batch=self.batch, verdict=self.verdict)
 
 
 class EgoAttentionConfig(_Strict):
@@ -103,6 +112,8 @@ class TrainConfig(_Strict):
     test_frequency: float = Field(0.02, gt=0, le=1, description="f: test the policy every L·f iterations")
     alpha: float = Field(0.5, ge=0, le=1, description="α of p* = α(1 − Δ) (paper: 0.5; 0.35 for goto-object)")
     window: int = Field(100, ge=2, description="k: p* uses the returns of the last k ordinary-start episodes")
+    pstar_normalisation: Literal["paper", "max_abs"] = Field(
+        "paper", description="M of r̂ = r / M in p*: the paper's max r, or max |r| (see pifuzz_rllib.pstar)")
     starts_batch: int = Field(
         256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration")
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints (and at the end)")
@@ -138,6 +149,12 @@ class RunConfig(_Strict):
     oracle: OracleConfig = Field(default_factory=OracleConfig)
     train: TrainConfig | None = None
     seed: int = Field(0, ge=0, description="seeds everything in the run")
+
+    @pydantic.model_validator(mode="after")
+    def _guard_exists(self) -> "RunConfig":
+        if self.fuzz.guard and not domains.domain_class(self.domain.name).has_guard:
+            raise ValueError(f"fuzz.guard: domain {self.domain.name!r} has no π-fuzz guard")
+        return self
 
 
 def _where(loc: tuple) -> str:

@@ -36,8 +36,11 @@ def shard_seeds(seed: int, workers: int) -> list[int]:
 
 
 @ray.remote(num_cpus=1)
-def _shard(domain: Domain, settings: FuzzConfig, seed: int, policy: Policy | None, found) -> Pool:
-    return fuzz(domain, settings, seed, policy, progress=lambda _: found.add.remote())
+def _shard(domain: Domain, settings: FuzzConfig, seed: int, policy: Policy | None, found, reference=None) -> Pool:
+    import torch
+
+    torch.set_num_threads(1)  # one shard per core
+    return fuzz(domain, settings, seed, policy, progress=lambda _: found.add.remote(), reference=reference)
 
 
 def merge(pools: list[Pool], settings: FuzzConfig, seed: int, seeds: list[int]) -> Pool:
@@ -60,12 +63,16 @@ def fuzz_on_workers(
     workers: int,
     policy: Policy | None = None,
     progress: Callable[[int], Any] | None = None,
+    reference: Any | None = None,
 ) -> Pool:
-    """Run π-fuzz as ``workers`` Ray tasks (Ray must be initialised) and merge their pools."""
+    """Run π-fuzz as ``workers`` Ray tasks (Ray must be initialised) and merge their pools.
+
+    ``reference``: the ``fuzz.solvable_by`` policy, as ``fuzzer.fuzz`` takes it.
+    """
     seeds = shard_seeds(seed, workers)
     found = Counter.remote()
     refs = [
-        _shard.remote(domain, settings.model_copy(update={"pairs": n}), s, policy, found)
+        _shard.remote(domain, settings.model_copy(update={"pairs": n}), s, policy, found, reference)
         for n, s in zip(shard_sizes(settings.pairs, workers), seeds)
     ]
     try:

@@ -8,11 +8,14 @@ The seed pool starts from one reset state. Each iteration:
    weight snapshot samples its actions from a stream seeded by ``seed``);
 3. drop the candidate if its episode ended during the walk;
 4. keep it if the L2 distance from its observation to the nearest pool
-   state's observation exceeds CT.
+   state's observation exceeds CT,
+5. and, where asked, if it passes the domain's π-fuzz guard (``fuzz.guard``)
+   and a reference policy succeeds from it in at least one of M runs
+   (``fuzz.solvable_by``: a state nobody can solve cannot show a bug).
 
-A kept state s joins the seed pool and becomes the pair (relax(s), s).
-Everything draws from one generator seeded by ``seed``, so the same seed
-gives the same pool.
+A kept state s joins the seed pool and becomes the pair (relax(s), s); a
+dropped one does neither. Everything draws from one generator seeded by
+``seed``, so the same seed gives the same pool.
 """
 
 from __future__ import annotations
@@ -25,12 +28,12 @@ from typing import Any
 import numpy as np
 
 from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.domains.base import SEED_BOUND, SUCCESS, Domain
 from pifuzz_rllib.errors import NotRelaxable, PifuzzError
-from pifuzz_rllib.policies import Policy, per_observation
+from pifuzz_rllib.oracle import LockstepRunner, OracleSettings, run_seed
+from pifuzz_rllib.policies import Policy, per_observation, resolve
 from pifuzz_rllib.pool import Pool
 
-SEED_BOUND = 2**31 - 1
 
 
 def novelty(obs: np.ndarray, pool_obs: np.ndarray) -> float:
@@ -46,7 +49,10 @@ class FuzzCounters:
     ended: int = 0  # dropped: the episode ended during the mutation
     not_novel: int = 0  # dropped: within CT of a pool state
     not_relaxable: int = 0  # dropped: relax() had nothing to relax
+    guarded: int = 0  # dropped: the domain's π-fuzz guard refused it
+    not_solvable: int = 0  # dropped: the reference policy failed from it in every run
     env_steps: int = 0
+    solvable_env_steps: int = 0  # spent by the reference policy
 
 
 class _SeedPool:
@@ -70,21 +76,36 @@ class _SeedPool:
         self.size += 1
 
 
+def solvable(runner: LockstepRunner, state: dict, seeds: list[int]) -> tuple[bool, int]:
+    """Whether the runner's policy succeeds from ``state`` in at least one run (one per seed); the env steps."""
+    _, outcomes, steps = runner.episodes([(state, s) for s in seeds])
+    return SUCCESS in outcomes, steps
+
+
 def fuzz(
     domain: Domain,
     settings: FuzzConfig,
     seed: int,
     policy: Policy | Any | None = None,
     progress: Callable[[int], Any] | None = None,
+    reference: Any | None = None,
 ) -> Pool:
     """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair.
 
-    ``policy``: a callable ``obs -> action``, or a ``rllib_policy.PolicySnapshot``.
+    ``policy``: a callable ``obs -> action``, or a ``rllib_policy.PolicySnapshot``. ``reference``: the
+    ``fuzz.solvable_by`` policy (a callable, a spec or a snapshot; acts greedily), required when that is set.
     """
     rng = np.random.default_rng(seed)
     env = domain.make_env()
     if policy is not None:
         policy = per_observation(policy, env.observation_space, env.action_space, seed)
+    if (reference is None) != (settings.solvable_by is None):
+        raise PifuzzError("fuzz.solvable_by and the reference policy go together")
+    checker = None
+    if reference is not None:
+        batch = resolve(reference, env.observation_space, env.action_space, greedy=True, seed=seed)
+        lockstep = OracleSettings(runs=1, seed=seed, batch=max(2, settings.solvable_runs))
+        checker = LockstepRunner(domain, batch, lockstep, name=f"solvable_by policy {settings.solvable_by}")
     obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
     # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
     actions = copy.deepcopy(env.action_space)
@@ -120,12 +141,22 @@ def fuzz(
         if novelty(obs, seeds.obs) <= settings.ct:
             n.not_novel += 1
             continue
+        if settings.guard and not domain.guard(env):
+            n.guarded += 1
+            continue
         state = domain.snapshot(env)
         try:
             relaxed = domain.relax(state, rng)
         except NotRelaxable:
             n.not_relaxable += 1
             continue
+        if checker is not None:
+            seeds_m = [run_seed(seed, n.iterations, i) for i in range(settings.solvable_runs)]
+            ok, steps = solvable(checker, state, seeds_m)
+            n.solvable_env_steps += steps
+            if not ok:
+                n.not_solvable += 1
+                continue
         seeds.add(state, obs)
         last_found = n.iterations
         s.append(state)

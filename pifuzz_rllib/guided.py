@@ -29,22 +29,37 @@ import numpy as np
 import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
-from pifuzz_rllib.domains.base import Domain, StateRecord
+from pifuzz_rllib.domains.base import SEED_BOUND, Domain, StateRecord
 
 BUG_START = "pifuzz_bug_start"  # episode.custom_data key: the episode began at a state of C
 
 
 class BugStartWrapper(gym.Wrapper):
-    """Starts an episode from an armed bug state s' of C instead of the env's own reset."""
+    """Starts an episode from an armed bug state s' of C instead of the env's own reset.
+
+    Two random streams, so that ordinary starts never depend on bug-state starts:
+
+    - ``_ordinary`` draws the reset seed of every ordinary start, and nothing else draws from it: the
+      k-th ordinary start of a sub-env is the same state whatever p* and C are (guided and standard
+      mode of one seed start their ordinary episodes alike);
+    - ``_coin`` draws the p* coin, the state taken from the batch and the dynamics seed of a restore.
+
+    The env is always reset with an explicit seed: a restore replaces the env's own RNG (MiniGrid,
+    highway-env) or its recorder's seed stream (Box2D), which an unseeded reset would continue from.
+    """
 
     def __init__(self, env: gym.Env, domain: Domain, seed: Any):
         super().__init__(env)
         self.domain = domain
-        self._rng = np.random.default_rng(seed)
+        self._streams(seed)
         self.starts: list[StateRecord] = []
         self.p_star = 0.0
         self._armed: StateRecord | None = None
         self.start_state: StateRecord | None = None  # the state the running episode began at, if from C
+
+    def _streams(self, seed: Any) -> None:
+        coin, ordinary = np.random.SeedSequence(seed).spawn(2)
+        self._coin, self._ordinary = np.random.default_rng(coin), np.random.default_rng(ordinary)
 
     def set_starts(self, starts: list[StateRecord], p_star: float) -> None:
         """The latest broadcast: a batch of states drawn from C and the probability p*."""
@@ -53,18 +68,18 @@ class BugStartWrapper(gym.Wrapper):
     def toss(self) -> bool:
         """Decide the next episode's start: with probability p* (if there are states) a state of C."""
         self._armed = None
-        if self.starts and self._rng.random() < self.p_star:
-            self._armed = self.starts[int(self._rng.integers(len(self.starts)))]
+        if self.starts and self._coin.random() < self.p_star:
+            self._armed = self.starts[int(self._coin.integers(len(self.starts)))]
         return self._armed is not None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if seed is not None:  # RLlib's seeded first reset also seeds the coin and the restore seeds
-            self._rng = np.random.default_rng([seed, 1])
+        if seed is not None:  # RLlib's seeded first reset seeds both streams
+            self._streams(seed)
         if self._armed is None:
             self.start_state = None
-            return self.env.reset(seed=seed, options=options)
+            return self.env.reset(seed=int(self._ordinary.integers(SEED_BOUND)), options=options)
         state, self._armed = self._armed, None
-        obs = self.domain.restore(self.env, state, seed=int(self._rng.integers(2**31 - 1)))
+        obs = self.domain.restore(self.env, state, seed=int(self._coin.integers(SEED_BOUND)))
         self.start_state = state
         return obs, {BUG_START: True}
 

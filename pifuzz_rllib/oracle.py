@@ -1,14 +1,23 @@
-"""The test oracle (the paper's bug definition), run batched with early exit.
+"""The test oracle (the paper's bug definition, and two stricter verdicts), run batched with early exit.
 
 For a pair (s', s) of the pool D and a policy π, π runs N times from s and N
 times from s'; the i-th run from s and the i-th run from s' use the same
-environment seed (common random numbers). s' is a **bug state** iff
+environment seed (common random numbers). Each run ends with a return r
+(undiscounted; a discount is an option) and an outcome o (success, failure
+or time-out: ``Domain.outcome``), at the environment's own limits. s' is a
+**bug state** iff every run i *witnesses* it, under the verdict:
 
-    r(τ'_i) < r(τ_i)   for every i in 1..N,
+- ``return`` (the paper): r(τ'_i) < r(τ_i);
+- ``return_solved``: r(τ'_i) < r(τ_i) and o(τ_i) = success. The policy solves
+  the harder state and does worse on the easier one; a doomed s, from which
+  the policy fails whatever it does, cannot witness a bug;
+- ``outcome`` (π-fuzz's binary oracle): o(τ_i) = success and o(τ'_i) ≠ success.
 
-with r the undiscounted episode return (a discount is an option) and episodes
-ending at the environment's own limits. A single i with r(τ'_i) >= r(τ_i)
-settles "not a bug", so with early exit a pair stops at its first such run.
+A run that does not witness settles "not a bug" for its verdict. The oracle
+gives all three verdicts on every pair; with early exit a pair stops at the
+first run by which all three are settled (the verdicts are the same as
+without it). ``oracle.verdict`` chooses the one that counts: the bugs of a
+test, and what enters C.
 
 ``LockstepRunner`` steps many (pair, run, side) episodes at once and calls
 the policy once per step on the whole batch; a pair's run i+1 starts only
@@ -32,22 +41,38 @@ from collections.abc import Callable, Sequence
 import gymnasium as gym
 import numpy as np
 
-from pifuzz_rllib.domains.base import Domain, StateRecord
+from pifuzz_rllib.domains.base import SUCCESS, Domain, StateRecord
 from pifuzz_rllib.errors import PifuzzError
 
 BatchPolicy = Callable[[np.ndarray], np.ndarray]
 
 
-def is_bug(returns_relaxed: Sequence[float], returns: Sequence[float]) -> bool:
-    """The paper's verdict: s' is a bug iff r(τ'_i) < r(τ_i) for every run i."""
-    if len(returns_relaxed) != len(returns) or not returns:
+VERDICTS = ("return", "return_solved", "outcome")
+
+
+def witnesses(verdict: str, return_relaxed: float, ret: float, outcome_relaxed: str | None = None,
+              outcome: str | None = None) -> bool:
+    """Whether run i (r(τ'_i), r(τ_i), o(τ'_i), o(τ_i)) is evidence that s' is a bug under ``verdict``."""
+    if verdict == "return":
+        return return_relaxed < ret
+    if verdict == "return_solved":
+        return return_relaxed < ret and outcome == SUCCESS
+    if verdict == "outcome":
+        return outcome == SUCCESS and outcome_relaxed != SUCCESS
+    raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
+
+
+def is_bug(returns_relaxed: Sequence[float], returns: Sequence[float], verdict: str = "return",
+           outcomes_relaxed: Sequence[str] | None = None, outcomes: Sequence[str] | None = None) -> bool:
+    """s' is a bug iff every run i witnesses it under ``verdict`` (``return``: r(τ'_i) < r(τ_i) for all i)."""
+    n = len(returns)
+    if len(returns_relaxed) != n or not n:
         raise ValueError("the verdict needs the same, non-zero number of runs from s and s'")
-    return all(rr < r for rr, r in zip(returns_relaxed, returns))
-
-
-def settles_not_bug(return_relaxed: float, ret: float) -> bool:
-    """One run with r(τ'_i) >= r(τ_i) settles that s' is not a bug."""
-    return return_relaxed >= ret
+    if verdict != "return" and (outcomes is None or outcomes_relaxed is None
+                                or len(outcomes) != n or len(outcomes_relaxed) != n):
+        raise ValueError(f"the {verdict!r} verdict needs the outcome of every run from s and s'")
+    outcomes_relaxed, outcomes = outcomes_relaxed or [None] * n, outcomes or [None] * n
+    return all(witnesses(verdict, *run) for run in zip(returns_relaxed, returns, outcomes_relaxed, outcomes))
 
 
 def run_seed(seed: int, pair_id: int, run: int) -> int:
@@ -63,10 +88,13 @@ class OracleSettings:
     seed: int = 0  # seeds the runs (see run_seed)
     discount: float = 1.0  # γ of the return r; 1.0: undiscounted
     greedy: bool = True  # the policy's greedy action, or a sampled one
-    early_exit: bool = True  # stop a pair at its first settling run
+    early_exit: bool = True  # stop a pair once every verdict is settled
     batch: int = 64  # live episodes per worker
+    verdict: str = "return"  # the verdict that counts (see VERDICTS)
 
     def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
         if self.runs < 1:
             raise ValueError(f"runs must be at least 1, got {self.runs}")
         if not 0.0 < self.discount <= 1.0:
@@ -77,12 +105,15 @@ class OracleSettings:
 
 @dataclasses.dataclass
 class PairResult:
-    """The verdict on one pair, with every run that was done."""
+    """The verdicts on one pair, with every run that was done."""
 
     pair_id: int
-    bug: bool
+    bug: bool  # under the settings' verdict
+    verdicts: dict[str, bool]  # every verdict of VERDICTS
     returns: list[float]  # r(τ_i) from s, for the runs done
     returns_relaxed: list[float]  # r(τ'_i) from s'
+    outcomes: list[str]  # o(τ_i) from s
+    outcomes_relaxed: list[str]  # o(τ'_i) from s'
     seeds: list[int]
     env_steps: int
 
@@ -98,8 +129,11 @@ class _Pair:
     s: StateRecord
     returns: list[float] = dataclasses.field(default_factory=list)
     returns_relaxed: list[float] = dataclasses.field(default_factory=list)
+    outcomes: list[str] = dataclasses.field(default_factory=list)
+    outcomes_relaxed: list[str] = dataclasses.field(default_factory=list)
     seeds: list[int] = dataclasses.field(default_factory=list)
-    pending: dict[bool, float] = dataclasses.field(default_factory=dict)  # relaxed? -> return of the run in flight
+    pending: dict[bool, tuple[float, str]] = dataclasses.field(default_factory=dict)  # relaxed? -> the run in flight
+    unsettled: set[str] = dataclasses.field(default_factory=lambda: set(VERDICTS))  # witnessed by every run so far
     env_steps: int = 0
 
 
@@ -110,6 +144,7 @@ class _Episode:
     ret: float = 0.0
     scale: float = 1.0  # γ^t
     steps: int = 0
+    outcome: str = ""
 
 
 class _PairScheduler:
@@ -132,19 +167,24 @@ class _PairScheduler:
         pair.seeds.append(seed)
         return [(pair.s, seed, (pair, False)), (pair.s_relaxed, seed, (pair, True))]
 
-    def finished(self, tag: tuple[_Pair, bool], ret: float, steps: int) -> None:
+    def finished(self, tag: tuple[_Pair, bool], ep: _Episode) -> None:
         pair, relaxed = tag
-        pair.pending[relaxed] = ret
-        pair.env_steps += steps
+        pair.pending[relaxed] = (ep.ret, ep.outcome)
+        pair.env_steps += ep.steps
         if len(pair.pending) < 2:
             return
-        pair.returns.append(pair.pending.pop(False))
-        pair.returns_relaxed.append(pair.pending.pop(True))
-        settled = self.st.early_exit and settles_not_bug(pair.returns_relaxed[-1], pair.returns[-1])
-        if settled or len(pair.returns) == self.st.runs:
+        (r, o), (rr, orr) = pair.pending.pop(False), pair.pending.pop(True)
+        pair.returns.append(r)
+        pair.returns_relaxed.append(rr)
+        pair.outcomes.append(o)
+        pair.outcomes_relaxed.append(orr)
+        pair.unsettled = {v for v in pair.unsettled if witnesses(v, rr, r, orr, o)}
+        if (self.st.early_exit and not pair.unsettled) or len(pair.returns) == self.st.runs:
+            verdicts = {v: is_bug(pair.returns_relaxed, pair.returns, v, pair.outcomes_relaxed, pair.outcomes)
+                        for v in VERDICTS}
             result = PairResult(
-                pair.pair_id, is_bug(pair.returns_relaxed, pair.returns), pair.returns,
-                pair.returns_relaxed, pair.seeds, pair.env_steps,
+                pair.pair_id, verdicts[self.st.verdict], verdicts, pair.returns, pair.returns_relaxed,
+                pair.outcomes, pair.outcomes_relaxed, pair.seeds, pair.env_steps,
             )
             self.done[pair.pair_id] = result
             if self.on_verdict is not None:
@@ -153,25 +193,26 @@ class _PairScheduler:
             self.todo.appendleft((pair, len(pair.returns)))  # finish started pairs first
 
 
-class _ResetScheduler:
-    """Episodes from ordinary initial states (env.reset(seed)), for the expected reward."""
+class _StartScheduler:
+    """Single episodes from given starts (state, seed): ``env.reset(seed)`` for a state of None (the expected
+    reward), else the state restored with that seed."""
 
     width = 1
 
-    def __init__(self, seeds: Sequence[int]):
-        self.todo = deque(enumerate(seeds))
-        self.returns: dict[int, float] = {}
+    def __init__(self, starts: Sequence[tuple[StateRecord | None, int]]):
+        self.todo = deque(enumerate(starts))
+        self.done: dict[int, tuple[float, str]] = {}
         self.env_steps = 0
 
-    def next_run(self) -> list[tuple[None, int, object]] | None:
+    def next_run(self) -> list[tuple[StateRecord | None, int, object]] | None:
         if not self.todo:
             return None
-        i, seed = self.todo.popleft()
-        return [(None, seed, i)]
+        i, (state, seed) = self.todo.popleft()
+        return [(state, seed, i)]
 
-    def finished(self, tag: int, ret: float, steps: int) -> None:
-        self.returns[tag] = ret
-        self.env_steps += steps
+    def finished(self, tag: int, ep: _Episode) -> None:
+        self.done[tag] = (ep.ret, ep.outcome)
+        self.env_steps += ep.steps
 
 
 def check_actions(actions: np.ndarray, space: gym.Space, n: int) -> None:
@@ -219,11 +260,19 @@ class LockstepRunner:
         self._run(scheduler)
         return [scheduler.done[pid] for pid, _, _ in pairs]
 
-    def reset_returns(self, seeds: Sequence[int]) -> tuple[list[float], int]:
-        """Returns of one episode from ``env.reset(seed=k)`` per seed, and the env steps spent."""
-        scheduler = _ResetScheduler(seeds)
+    def episodes(self, starts: Sequence[tuple[StateRecord | None, int]]) -> tuple[list[float], list[str], int]:
+        """Return and outcome of one episode per start (state, seed), and the env steps spent.
+
+        A state of None starts at ``env.reset(seed=seed)``.
+        """
+        scheduler = _StartScheduler(starts)
         self._run(scheduler)
-        return [scheduler.returns[i] for i in range(len(seeds))], scheduler.env_steps
+        done = [scheduler.done[i] for i in range(len(starts))]
+        return [r for r, _ in done], [o for _, o in done], scheduler.env_steps
+
+    def reset_returns(self, seeds: Sequence[int]) -> tuple[list[float], list[str], int]:
+        """Returns and outcomes of one episode from ``env.reset(seed=k)`` per seed, and the env steps spent."""
+        return self.episodes([(None, seed) for seed in seeds])
 
     def _run(self, scheduler) -> None:
         """Step every live episode in lockstep until the scheduler has no more."""
@@ -248,14 +297,15 @@ class LockstepRunner:
             actions = self._act(np.stack([live[k].obs for k in slots]))
             for k, action in zip(slots, actions):
                 ep = live[k]
-                obs, r, term, trunc, _ = self._envs[k].step(action)
+                obs, r, term, trunc, info = self._envs[k].step(action)
                 ep.ret += ep.scale * float(r)
                 ep.scale *= st.discount
                 ep.steps += 1
                 if term or trunc:
+                    ep.outcome = self.domain.outcome(self._envs[k], float(r), term, trunc, info)
                     del live[k]
                     free.append(k)
-                    scheduler.finished(ep.tag, ep.ret, ep.steps)
+                    scheduler.finished(ep.tag, ep)
                 else:
                     ep.obs = np.asarray(obs, dtype=np.float32)
             refill()

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import ray
 
-from pifuzz_rllib.domains.base import Domain
+from pifuzz_rllib.domains.base import OUTCOMES, SUCCESS, Domain
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.oracle import LockstepRunner, OracleSettings, PairResult
 from pifuzz_rllib.pool import Pool
@@ -58,9 +58,9 @@ class OracleWorker:
         start = time.perf_counter()
         tell = None if counter is None else (lambda _: counter.add.remote())
         results = runner.test([(pid, s_relaxed[pid], s[pid]) for pid in pair_ids], tell)
-        reset_returns, reset_steps = runner.reset_returns(reset_seeds) if reset_seeds else ([], 0)
-        return {"results": results, "reset_returns": reset_returns, "reset_steps": reset_steps,
-                "seconds": time.perf_counter() - start}
+        reset_returns, reset_outcomes, reset_steps = runner.reset_returns(reset_seeds)
+        return {"results": results, "reset_returns": reset_returns, "reset_outcomes": reset_outcomes,
+                "reset_steps": reset_steps, "seconds": time.perf_counter() - start}
 
     def pid(self) -> int:
         import os
@@ -76,17 +76,33 @@ class TestResult:
 
     results: list[PairResult]  # in pair id order
     reset_returns: list[float]  # returns from ordinary initial states
+    reset_outcomes: list[str]  # and their outcomes
     env_steps: int  # oracle episodes' steps (restores not counted)
     seconds: float  # wall time of the whole test
 
     @property
     def bugs(self) -> list[int]:
-        """Pair ids whose s' is a bug state."""
+        """Pair ids whose s' is a bug state (under the test's verdict)."""
         return [r.pair_id for r in self.results if r.bug]
+
+    def bugs_by(self, verdict: str) -> list[int]:
+        """Pair ids whose s' is a bug state under ``verdict`` (one of ``oracle.VERDICTS``)."""
+        return [r.pair_id for r in self.results if r.verdicts[verdict]]
+
+    def outcome_counts(self) -> dict[str, dict[str, int]]:
+        """How the runs ended: {"s": {outcome: runs}, "s_relaxed": ..., "reset": ...}."""
+        runs = {"s": [o for r in self.results for o in r.outcomes],
+                "s_relaxed": [o for r in self.results for o in r.outcomes_relaxed], "reset": self.reset_outcomes}
+        return {side: {o: outcomes.count(o) for o in OUTCOMES} for side, outcomes in runs.items()}
 
     @property
     def runs(self) -> int:
         return sum(r.runs for r in self.results)
+
+    @property
+    def reset_success(self) -> float:
+        """The share of episodes from ordinary initial states that succeeded (NaN if none were run)."""
+        return self.reset_outcomes.count(SUCCESS) / len(self.reset_outcomes) if self.reset_outcomes else float("nan")
 
     @property
     def expected_reward(self) -> float:
@@ -111,6 +127,7 @@ class PendingTest:
         return TestResult(
             results=results,
             reset_returns=[x for p in parts for x in p["reset_returns"]],
+            reset_outcomes=[x for p in parts for x in p["reset_outcomes"]],
             env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
             seconds=time.perf_counter() - self._started,
         )

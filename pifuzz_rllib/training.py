@@ -308,7 +308,9 @@ class GuidedTraining:
 
     def p_star(self) -> float:
         """p* from the current window (0 in standard mode)."""
-        return p_star(list(self.window), self.t.alpha) if self.mode == "guided" else 0.0
+        if self.mode != "guided":
+            return 0.0
+        return p_star(list(self.window), self.t.alpha, self.t.pstar_normalisation)
 
     def _submit_test(self) -> int:
         test = len(self.records) + len(self.in_flight)

@@ -16,8 +16,10 @@ class StartChecks(GuidedAlgorithmCallbacks):
     def on_episode_start(self, *, episode, env_runner=None, env=None, env_index: int = 0, **kwargs) -> None:
         super().on_episode_start(episode=episode, env_runner=env_runner, env=env, env_index=env_index, **kwargs)
         if not hasattr(env_runner, "_start_checks"):
-            env_runner._start_checks = []
+            env_runner._start_checks, env_runner._ordinary_starts = [], {}
         if not episode.custom_data.get(BUG_START):
+            first = np.asarray(episode.get_observations(0))
+            env_runner._ordinary_starts.setdefault(env_index, []).append(first.tobytes())
             return
         wrapper = env.envs[env_index]
         domain, state = wrapper.get_wrapper_attr("domain"), wrapper.get_wrapper_attr("start_state")
@@ -36,6 +38,12 @@ def bug_steps_seen(algo) -> int:
     """Env steps taken in episodes from C so far, over all runners, as counted by ``on_episode_step``."""
     return sum(algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_bug_steps_seen", 0),
                                                         local_env_runner=True))
+
+
+def ordinary_starts(algo) -> list[dict[int, list[bytes]]]:
+    """Per runner: the first observation of every ordinary-start episode so far, per sub-env, in order."""
+    return algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_ordinary_starts", {}),
+                                                    local_env_runner=True)
 
 
 def start_checks(algo) -> list[tuple[str, bool]]:

@@ -12,7 +12,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+import toy
 from pifuzz_rllib import domains
+from pifuzz_rllib.domains import lunar_lander as lunar
 from pifuzz_rllib.config import FuzzConfig
 from pifuzz_rllib.fuzzer import fuzz, novelty
 from pifuzz_rllib.pool import to_table
@@ -66,6 +68,7 @@ def test_candidates_whose_episode_ended_are_dropped_and_counted(goto):
     c = pool.fuzz["counters"]
     assert c["ended"] > 0
     assert c["iterations"] == SMALL.pairs + c["ended"] + c["not_novel"] + c["not_relaxable"]
+    assert c["guarded"] == c["not_solvable"] == 0  # neither filter was asked for
 
 
 def test_policy_actions_are_used_with_probability_p_policy(goto):
@@ -82,6 +85,48 @@ def test_policy_actions_are_used_with_probability_p_policy(goto):
     calls.clear()
     fuzz(goto, never, seed=9, policy=policy)
     assert calls == []
+
+
+def test_solvable_by_keeps_only_states_the_reference_policy_solves():
+    # odd_trap reaches the goal from every even cell and from no odd one
+    settings = FuzzConfig(pairs=6, ct=0.5, fmb=4, solvable_by="toy:odd_trap", solvable_runs=2)
+    pool = fuzz(toy.Line(), settings, seed=1, reference=toy.odd_trap)
+    assert len(pool) == 6 and all(int(s["x"]) % 2 == 0 for s in pool.s)
+    c = pool.fuzz["counters"]
+    assert c["not_solvable"] > 0 and c["solvable_env_steps"] > 0
+    assert c["iterations"] == 6 + c["ended"] + c["not_novel"] + c["not_relaxable"] + c["not_solvable"]
+    everything = fuzz(toy.Line(), settings.model_copy(update={"solvable_by": None}), seed=1)
+    assert any(int(s["x"]) % 2 for s in everything.s)  # without the filter, odd cells are kept too
+
+
+def test_solvable_by_needs_its_reference_policy():
+    with pytest.raises(domains.PifuzzError, match="solvable_by"):
+        fuzz(toy.Line(), FuzzConfig(pairs=1, ct=0.5, fmb=4, solvable_by="toy:odd_trap"), seed=1)
+
+
+def test_the_lunar_guard_keeps_only_landers_at_least_h_over_6_above_the_pad():
+    d = domains.get("lunar-lander")
+    settings = FuzzConfig(pairs=12, ct=0.2, fmb=40, p_seed=0.9, guard=True)  # walks deep enough to fall low
+    pool = fuzz(d, settings, seed=2)
+    env = d.make_env()
+    heights = []
+    for s in pool.s:
+        d.restore(env, s)
+        heights.append(env.unwrapped.lander.position.y - env.unwrapped.helipad_y)
+    assert min(heights) >= lunar.H / 6 and pool.fuzz["counters"]["guarded"] > 0
+    unguarded = fuzz(d, settings.model_copy(update={"guard": False}), seed=2)
+    low = []
+    for s in unguarded.s:
+        d.restore(env, s)
+        low.append(env.unwrapped.lander.position.y - env.unwrapped.helipad_y < lunar.H / 6)
+    assert any(low)
+
+
+def test_a_guard_on_a_domain_without_one_is_refused():
+    from pifuzz_rllib.config import load_config
+
+    with pytest.raises(domains.PifuzzError, match="fuzz.guard: domain 'goto-object' has no π-fuzz guard"):
+        load_config(Path(__file__).resolve().parent.parent / "configs" / "goto-object.yaml", **{"fuzz.guard": True})
 
 
 def test_an_unreachable_ct_stops_with_a_clear_error(goto):

@@ -74,6 +74,28 @@ def test_guided_run_starts_episodes_at_the_sampled_bug_states(tmp_path, pool_pat
     assert {key for key, _ in checks} <= in_c  # every start is a state of C
 
 
+def test_ordinary_starts_of_a_guided_run_are_those_of_the_standard_run_of_its_seed(tmp_path, pool_path):
+    starts = {}
+    for mode in ("guided", "standard"):
+        run = training(tmp_path / mode, pool_path, mode, **{"train.iterations": 2})
+        try:
+            prefill(run)
+            run.train()
+            starts[mode] = start_checks.ordinary_starts(run.algo)
+            if mode == "guided":
+                assert start_checks.start_checks(run.algo)  # bug-state starts came between
+        finally:
+            run.stop()
+    compared = 0
+    for guided_runner, standard_runner in zip(starts["guided"], starts["standard"]):
+        for env_index, guided_firsts in guided_runner.items():
+            standard_firsts = standard_runner[env_index]
+            n = min(len(guided_firsts), len(standard_firsts))
+            assert guided_firsts[:n] == standard_firsts[:n]  # the k-th ordinary start of a sub-env is the same
+            compared += n
+    assert compared >= 10
+
+
 def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path):
     run = training(tmp_path, pool_path, "guided", **{"train.window": 5})
     try:
@@ -86,8 +108,21 @@ def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path)
     for row in rows:  # (b)
         seen += row["returns"]
         assert row["window"] == seen[-5:]
-        assert row["p_star"] == p_star(row["window"], alpha=1.0)
+        assert row["p_star"] == p_star(row["window"], alpha=1.0, normalisation="paper")
     assert any(r["p_star"] > 0 for r in rows)
+
+
+@pytest.mark.parametrize("normalisation, expected, verdict", [("paper", 0.0, "return_solved"),
+                                                              ("max_abs", 0.375, "outcome")])
+def test_p_star_and_the_verdict_that_feeds_c_follow_the_config(tmp_path, pool_path, normalisation, expected, verdict):
+    run = training(tmp_path, pool_path, "guided", **{"train.pstar_normalisation": normalisation,
+                                                     "oracle.verdict": verdict})
+    try:
+        run.window.extend([-100.0, -200.0, -50.0])  # by hand (test_pstar): Δ = 2.5 (paper), 0.625 (max_abs)
+        assert run.p_star() == pytest.approx(expected)
+        assert run.settings.verdict == verdict  # the oracle's PairResult.bug, hence TestResult.bugs and C
+    finally:
+        run.stop()
 
 
 def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path):

@@ -104,3 +104,46 @@ def test_states_are_drawn_uniformly_from_the_broadcast_batch(wrapper):
         env.toss()
         counts[[i for i, s in enumerate(batch) if s is env._armed][0]] += 1
     assert np.all(np.abs(counts / 9000 - 1 / 3) < 5 * np.sqrt(2 / 9 / 9000))
+
+
+def some_states(domain, n=3, steps=2):
+    """``n`` states a few random steps after seeded resets (what C could hold)."""
+    env = domain.make_env()
+    env.action_space.seed(0)
+    states = []
+    for k in range(n):
+        env.reset(seed=100 + k)
+        for _ in range(steps):
+            env.step(env.action_space.sample())
+        states.append(domain.snapshot(env))
+    return states
+
+
+def ordinary_starts(domain, states, p_star, n):
+    """The first observations of a sub-env's first ``n`` ordinary starts, as RLlib drives it (a seeded first
+    reset, then unseeded ones, the coin tossed before each); and the number of bug-state starts between."""
+    env = make_training_env(domain, seed=3, worker_index=1, env_number=0)
+    env.set_starts(states, p_star)
+    env.action_space.seed(1)
+    ordinary, bug_starts, seed = [], 0, 11
+    while len(ordinary) < n:
+        from_c = env.toss()
+        obs, _ = env.reset(seed=seed)
+        seed = None
+        if from_c:
+            bug_starts += 1
+        else:
+            ordinary.append(np.asarray(obs))
+        env.step(env.action_space.sample())  # the episode runs on: its steps must not matter either
+    return ordinary, bug_starts
+
+
+@pytest.mark.parametrize("name", domains.names())
+def test_ordinary_starts_are_the_same_whatever_bug_state_starts_came_between(name):
+    domain = domains.get(name)
+    standard, none = ordinary_starts(domain, [], 0.0, n=10)
+    guided, bug_starts = ordinary_starts(domain, some_states(domain), 0.5, n=10)
+    assert none == 0 and bug_starts > 0
+    assert all(np.array_equal(g, s) for g, s in zip(guided, standard))  # (a) in order
+    distinct = len({o.tobytes() for o in standard})
+    assert len({o.tobytes() for o in guided}) == distinct >= 5  # (b) as diverse as at p* = 0

@@ -12,7 +12,8 @@ from pifuzz_rllib.config import FuzzConfig
 from pifuzz_rllib.errors import PifuzzError
 from pifuzz_rllib.fuzzer import fuzz
 from pifuzz_rllib.policies import batched
-from pifuzz_rllib.oracle import LockstepRunner, OracleSettings, is_bug, run_seed, settles_not_bug
+from pifuzz_rllib.domains.base import FAILURE, SUCCESS, TIMEOUT
+from pifuzz_rllib.oracle import VERDICTS, LockstepRunner, OracleSettings, is_bug, run_seed, witnesses
 
 XS = list(range(0, 10))  # s at x = 0..9: s' is odd (a bug for odd_trap) exactly when x is even
 
@@ -37,13 +38,43 @@ def test_a_bug_needs_every_run_from_s_relaxed_to_be_strictly_worse(relaxed, orig
     assert is_bug(relaxed, original) is bug
 
 
-def test_one_run_that_is_not_worse_settles_the_verdict():
-    assert settles_not_bug(2.5, 2.5) and settles_not_bug(3.0, 2.5) and not settles_not_bug(2.0, 2.5)
+def test_one_run_that_is_not_worse_settles_the_return_verdict():
+    assert not witnesses("return", 2.5, 2.5) and not witnesses("return", 3.0, 2.5) and witnesses("return", 2.0, 2.5)
 
 
-def test_the_verdict_needs_paired_runs():
+S, F, T = SUCCESS, FAILURE, TIMEOUT
+
+
+@pytest.mark.parametrize(
+    "relaxed, original, o_relaxed, o, verdict, bug",
+    [
+        # a doomed s: the lander crashes from s and, harder, from s' in every run
+        ([-150.0, -160.0], [-100.0, -110.0], [F, F], [F, F], "return", True),
+        ([-150.0, -160.0], [-100.0, -110.0], [F, F], [F, F], "return_solved", False),
+        ([-150.0, -160.0], [-100.0, -110.0], [F, F], [F, F], "outcome", False),
+        # solved from s, worse from s' (still solved): a bug by the returns, not by the outcomes
+        ([180.0, 190.0], [250.0, 240.0], [S, S], [S, S], "return_solved", True),
+        ([180.0, 190.0], [250.0, 240.0], [S, S], [S, S], "outcome", False),
+        # one run from s not solved: no return_solved bug
+        ([180.0, -90.0], [250.0, -80.0], [S, F], [S, F], "return_solved", False),
+        # solved from s, failed or timed out from s' in every run: an outcome bug, whatever the returns
+        ([-20.0, 300.0], [250.0, 240.0], [F, T], [S, S], "outcome", True),
+        ([-20.0, 300.0], [250.0, 240.0], [F, T], [S, S], "return", False),
+        # one run solved from s' too: no outcome bug
+        ([-20.0, 200.0], [250.0, 240.0], [F, S], [S, S], "outcome", False),
+    ],
+)
+def test_each_verdict_by_hand(relaxed, original, o_relaxed, o, verdict, bug):
+    assert is_bug(relaxed, original, verdict, o_relaxed, o) is bug
+
+
+def test_the_verdict_needs_paired_runs_and_the_outcome_verdicts_need_outcomes():
     with pytest.raises(ValueError):
         is_bug([1.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match="outcome"):
+        is_bug([1.0], [2.0], "return_solved")
+    with pytest.raises(ValueError, match="verdict must be one of"):
+        witnesses("margin", 1.0, 2.0)
 
 
 # -- policies with known flaws ---------------------------------------------------------
@@ -63,27 +94,44 @@ def test_runs_from_s_and_s_relaxed_share_their_seeds():
         assert r.seeds == [run_seed(5, r.pair_id, i) for i in range(r.runs)]
 
 
-def test_a_bug_is_confirmed_by_all_n_runs_and_a_non_bug_stops_at_its_first_settling_run():
+def settled_by(r, i: int) -> set[str]:
+    """The verdicts that run i of a pair's result settles as "not a bug"."""
+    return {v for v in VERDICTS if not witnesses(v, r.returns_relaxed[i], r.returns[i], r.outcomes_relaxed[i],
+                                                 r.outcomes[i])}
+
+
+def test_a_bug_is_confirmed_by_all_n_runs_and_a_non_bug_stops_once_every_verdict_is_settled():
     for r in verdicts(toy.odd_trap, OracleSettings(runs=4)):
-        if r.bug:
-            assert r.runs == 4 and all(a < b for a, b in zip(r.returns_relaxed, r.returns))
+        settled = [settled_by(r, i) for i in range(r.runs)]
+        if any(r.verdicts.values()):
+            assert r.runs == 4
         else:
-            assert settles_not_bug(r.returns_relaxed[-1], r.returns[-1])
-            assert not any(settles_not_bug(a, b) for a, b in zip(r.returns_relaxed[:-1], r.returns[:-1]))
+            assert set().union(*settled) == set(VERDICTS)
+            assert set().union(*settled[:-1]) != set(VERDICTS)  # the run before did not settle them all
+        assert r.bug is r.verdicts["return"]
+
+
+def test_the_toy_flaw_is_a_bug_under_every_verdict():
+    # odd_trap: from an even s it reaches the goal; from the odd s' it oscillates until the time limit
+    for r in verdicts(toy.odd_trap, OracleSettings(runs=3, verdict="outcome")):
+        assert r.verdicts == dict.fromkeys(VERDICTS, r.bug)
+        if r.bug:
+            assert r.outcomes == [SUCCESS] * 3 and r.outcomes_relaxed == [TIMEOUT] * 3
 
 
 def test_without_early_exit_every_pair_gets_n_runs_and_the_same_verdicts():
     early = verdicts(toy.odd_trap, OracleSettings(runs=4))
     full = verdicts(toy.odd_trap, OracleSettings(runs=4, early_exit=False))
     assert [r.runs for r in full] == [4] * len(XS)
-    assert [r.bug for r in early] == [r.bug for r in full]
+    assert [r.verdicts for r in early] == [r.verdicts for r in full]
     assert sum(r.runs for r in early) < sum(r.runs for r in full)
 
 
 def test_verdicts_do_not_depend_on_the_batch_size():
     small = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=2))
     large = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=64))
-    outcomes = [[(r.bug, r.returns, r.returns_relaxed) for r in results] for results in (small, large)]
+    outcomes = [[(r.verdicts, r.returns, r.returns_relaxed, r.outcomes, r.outcomes_relaxed) for r in results]
+                for results in (small, large)]
     assert outcomes[0] == outcomes[1]
 
 
@@ -105,9 +153,9 @@ def test_the_return_is_undiscounted_by_default_and_discounted_on_request():
 
 def test_expected_reward_episodes_start_from_ordinary_resets():
     runner = LockstepRunner(toy.Line(), toy.forward, OracleSettings(batch=4))
-    returns, steps = runner.reset_returns([1, 2, 3])
+    returns, outcomes, steps = runner.reset_returns([1, 2, 3])
     env = toy.LineWorld()
-    for seed, ret in zip([1, 2, 3], returns):
+    for seed, ret, outcome in zip([1, 2, 3], returns, outcomes):
         env.reset(seed=seed)
         total, done = 0.0, False
         while not done:
@@ -115,6 +163,7 @@ def test_expected_reward_episodes_start_from_ordinary_resets():
             total += r
             done = term or trunc
         assert ret == pytest.approx(total, abs=1e-12)
+        assert outcome == (SUCCESS if term else TIMEOUT)
     assert steps > 0
 
 
@@ -162,5 +211,6 @@ def test_early_exit_gives_the_same_verdicts_on_every_domain(name):
     policy = linear_policy(d.make_env(), seed=2)
     early = LockstepRunner(d, policy, OracleSettings(runs=2, batch=8)).test(pairs)
     full = LockstepRunner(d, policy, OracleSettings(runs=2, batch=8, early_exit=False)).test(pairs)
-    assert [r.bug for r in early] == [r.bug for r in full]
+    assert [r.verdicts for r in early] == [r.verdicts for r in full]
     assert [r.returns[: r.runs] for r in early] == [f.returns[: r.runs] for r, f in zip(early, full)]
+    assert all(set(r.outcomes + r.outcomes_relaxed) <= {SUCCESS, FAILURE, TIMEOUT} for r in full)

@@ -152,6 +152,21 @@ def test_fuzz_with_a_policy_given_as_module_function(tmp_path, capsys, monkeypat
     assert read_pool(out).fuzz["policy"] == "my_policies:forward"
 
 
+def test_fuzz_with_the_guard_and_a_solvable_by_policy_reports_what_it_kept(tmp_path, capsys):
+    out = tmp_path / "pool.parquet"
+    code = main(["fuzz", "--config", str(CONFIGS / "lunar-lander.yaml"), "--pairs", "4", "--guard",
+                 "--solvable-by", "pifuzz_rllib.examples.heuristics:lunar_lander", "--solvable-runs", "2",
+                 "--out", str(out), "--quiet"])
+    assert code == 0
+    pool = read_pool(out)
+    c, settings = pool.fuzz["counters"], pool.fuzz["settings"]
+    assert settings["guard"] and settings["solvable_by"] == "pifuzz_rllib.examples.heuristics:lunar_lander"
+    assert settings["solvable_runs"] == 2 and c["solvable_env_steps"] > 0
+    printed = capsys.readouterr().out
+    assert f"guard: {c['guarded']} novel states refused" in printed
+    assert f"kept 4 of {4 + c['not_solvable']} novel states" in printed
+
+
 @pytest.mark.parametrize(
     "config, fragments",
     [

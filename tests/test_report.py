@@ -62,8 +62,10 @@ def write_run(folder: Path, mode: str, seed: int, tests: list[tuple[float, int]]
              "c_total": 2 * i, "test_submitted": -1, "tests_collected": [], "tests_in_flight": 0, "seconds": 1.5,
              "test_wait_seconds": 0.0} for i in (1, 2)]
     write_train_log(folder / "train-log.parquet", rows, domain)
-    write_log(folder / "test-log.parquet", domain, [TestRecord(k, k + 1, 100 * (k + 1), r, b, list(range(b)), 5, 0, 1.0)
-                                                    for k, (r, b) in enumerate(tests)])
+    by_verdict = {"return": [], "return_solved": [], "outcome": []}
+    write_log(folder / "test-log.parquet", domain,
+              [TestRecord(k, k + 1, 100 * (k + 1), r, 0.5, b, list(range(b)), {**by_verdict, "return": list(range(b))},
+                          5, 0, 1.0) for k, (r, b) in enumerate(tests)])
     ckpt = folder / "checkpoints" / "iteration_000002"
     ckpt.mkdir(parents=True)
     write_table(ckpt / "state.parquet", [{"mode": mode, "seed": seed, "pool": "pool.parquet", "pool_sha256": ""}],

@@ -61,9 +61,27 @@ def test_pifuzz_test_writes_one_row_per_pair_and_a_summary(ray_session, capsys, 
     assert table.num_rows == 10 and table.column("pair_id").to_pylist() == list(range(10))
     assert table.schema.metadata[b"pifuzz.kind"] == b"oracle-results"
     bugs = sum(table.column("bug").to_pylist())
-    assert printed.startswith(f"10 pairs, {bugs} bugs, ") and "env steps/s" in printed and "expected reward" in printed
-    for row in table.to_pylist():
+    assert printed.startswith(f"10 pairs, {bugs} bugs (return verdict), ") and "env steps/s" in printed
+    assert "expected reward" in printed
+    rows = table.to_pylist()
+    for row in rows:
         assert len(row["returns"]) == len(row["returns_relaxed"]) == len(row["seeds"]) == row["runs"] <= 2
+        assert len(row["outcomes"]) == len(row["outcomes_relaxed"]) == row["runs"]
+        assert row["bug"] == row["bug_return"]
+    lines = printed.splitlines()
+    by_verdict = {v: sum(r[f"bug_{v}"] for r in rows) for v in ("return", "return_solved", "outcome")}
+    assert lines[1] == "bugs by verdict: " + ", ".join(f"{v} {n}" for v, n in by_verdict.items())
+    from_s = [o for r in rows for o in r["outcomes"]]
+    assert lines[2] == "runs from s: " + ", ".join(f"{from_s.count(o)} {o}" for o in ("success", "failure", "timeout"))
+    assert lines[3].startswith("runs from s': ") and lines[4].startswith("episodes from resets: ")
+
+
+def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, goto_pool, policies, tmp_path):
+    out = tmp_path / "results.parquet"
+    code, printed, _ = run_test(capsys, goto_pool, f"{policies}:forward", out, "--verdict", "outcome")
+    assert code == 0 and "bugs (outcome verdict)" in printed
+    rows = pq.read_table(out).to_pylist()
+    assert all(r["bug"] == r["bug_outcome"] for r in rows)
 
 
 @pytest.mark.parametrize("policy, fragment", [
@@ -93,8 +111,10 @@ def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
 
 
 def record(test: int) -> TestRecord:
-    return TestRecord(test=test, iteration=10 * test, env_steps=4000 * test, expected_reward=1.5, bugs=2,
-                      bug_pair_ids=[3, 8], runs=40, oracle_env_steps=900, wall_time=2.5)
+    return TestRecord(test=test, iteration=10 * test, env_steps=4000 * test, expected_reward=1.5, reset_success=0.25,
+                      bugs=2, bug_pair_ids=[3, 8],
+                      bug_pair_ids_by_verdict={"return": [3, 8], "return_solved": [8], "outcome": []},
+                      runs=40, oracle_env_steps=900, wall_time=2.5)
 
 
 def test_records_append_to_the_log_in_order(tmp_path):

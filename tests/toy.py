@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 
-from pifuzz_rllib.domains.base import RNG_TYPE, Domain, rng_from_record, rng_record
+from pifuzz_rllib.domains.base import RNG_TYPE, SUCCESS, TIMEOUT, Domain, rng_from_record, rng_record
 
 GOAL, LIMIT = 10, 30
 
@@ -65,6 +65,9 @@ class Line(Domain):
     def _restore(self, env, state):
         env.x, env.t, env._np_random = int(state["x"]), int(state["t"]), rng_from_record(state["rng"])
         return env.obs()
+
+    def outcome(self, env, reward, terminated, truncated, info):
+        return SUCCESS if terminated else TIMEOUT
 
     def relax(self, state, rng):
         return {**state, "x": int(state["x"]) + 1}

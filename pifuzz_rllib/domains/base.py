@@ -22,6 +22,10 @@ import numpy as np
 import pyarrow as pa
 
 StateRecord = dict[str, Any]
+SEED_BOUND = 2**31 - 1
+# The outcome of an episode, from the env's own signals (``Domain.outcome``).
+SUCCESS, FAILURE, TIMEOUT = "success", "failure", "timeout"
+OUTCOMES = (SUCCESS, FAILURE, TIMEOUT)  # reset seeds are drawn below this (what gymnasium's seeding accepts everywhere)
 
 # numpy Generator state; the 128-bit PCG64 words are kept as decimal strings.
 RNG_TYPE = pa.struct(
@@ -110,7 +114,7 @@ def wrapped_observation(env: gym.Env, raw_obs: Any) -> Any:
 
 @dataclasses.dataclass(frozen=True)
 class Domain(abc.ABC):
-    """One RL task of the paper, with exact state snapshot/restore and a relaxation.
+    """One RL task of the paper, with exact state snapshot/restore, a relaxation and episode outcomes.
 
     Subclasses are frozen dataclasses whose fields are the domain's options
     (grid size, variant, relaxation strength). ``options()`` returns them;
@@ -157,6 +161,20 @@ class Domain(abc.ABC):
         if seed is not None:
             self.reseed(env, seed)
         return obs
+
+    @abc.abstractmethod
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        """The outcome of the episode that ``env.step`` has just ended (with these return values):
+        ``SUCCESS`` (the task was done), ``FAILURE`` (it can no longer be done: a crash, a fall, a
+        collision) or ``TIMEOUT`` (the step limit came first), read from the env's own signals.
+        """
+
+    #: Whether the domain has a π-fuzz guard on the states the fuzzer keeps (``fuzz.guard``).
+    has_guard: ClassVar[bool] = False
+
+    def guard(self, env: gym.Env) -> bool:
+        """π-fuzz's guard: whether the fuzzer may keep ``env``'s current state (domains without one: always)."""
+        return True
 
     @abc.abstractmethod
     def relax(self, state: StateRecord, rng: np.random.Generator) -> StateRecord:

@@ -32,7 +32,7 @@ import numpy as np
 import pyarrow as pa
 from gymnasium.envs.box2d import bipedal_walker as bw
 
-from pifuzz_rllib.domains.base import StateRecord
+from pifuzz_rllib.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
 from pifuzz_rllib.domains.box2d import Box2DDomain
 from pifuzz_rllib.errors import NotRelaxable
 
@@ -139,6 +139,14 @@ class Bipedal(Box2DDomain):
 
     def _observe(self, u: gym.Env) -> np.ndarray:
         return walker_observation(u)
+
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        """Reached the end of the course / fell (the hull touched the ground) or walked off its start /
+        the 1600-step limit."""
+        if not terminated:
+            return TIMEOUT
+        u = env.unwrapped
+        return FAILURE if u.game_over or u.hull.position[0] < 0 else SUCCESS
 
     def relax(self, state: StateRecord, rng: np.random.Generator) -> StateRecord:
         if int(state["override_at"]) >= 0:

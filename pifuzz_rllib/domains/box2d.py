@@ -26,14 +26,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pifuzz_rllib.domains.base import Domain, StateRecord, elapsed_steps, set_elapsed_steps
+from pifuzz_rllib.domains.base import SEED_BOUND, Domain, StateRecord, elapsed_steps, set_elapsed_steps
 
 
 class ReplayRecorder(gym.Wrapper):
     """Records the reset seed, every action and any terrain override.
 
     A reset without a seed draws one from the recorder's own generator (seeded
-    by the last explicit seed), so every episode has a known seed. Actions are
+    by the last explicit seed), so every episode has a known seed; a restore
+    (``start``) leaves that generator alone. Actions are
     cast to the action space's dtype before they reach the env, so the recorded
     values replay bit for bit.
     """
@@ -50,9 +51,11 @@ class ReplayRecorder(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is not None:
             self._seeds = np.random.default_rng(seed)
-            episode_seed = int(seed)
-        else:
-            episode_seed = int(self._seeds.integers(2**31 - 1))
+            return self.start(int(seed), options)
+        return self.start(int(self._seeds.integers(SEED_BOUND)), options)
+
+    def start(self, episode_seed: int, options: dict | None = None):
+        """Reset the env with ``episode_seed`` and record it, leaving the seed stream of unseeded resets alone."""
         if self._before_reset is not None:
             self._before_reset(self.env.unwrapped)
         self.episode_seed, self.actions, self.override_at, self.override = episode_seed, [], -1, {}
@@ -123,7 +126,7 @@ class Box2DDomain(Domain):
 
     def _restore(self, env: gym.Env, state: StateRecord) -> Any:
         rec = recorder(env)
-        obs, _ = rec.reset(seed=int(state["seed"]))
+        obs, _ = rec.start(int(state["seed"]))  # a restore does not reseed the stream of later resets
         u = env.unwrapped
         actions = [rec.cast(a) for a in state["actions"]]
         override_at = int(state["override_at"])

@@ -38,6 +38,7 @@ class Highway(TrafficDomain):
     name: ClassVar[str] = "highway"
     env_id: ClassVar[str] = "highway-fast-v0"
     vehicle_classes: ClassVar[tuple[type, ...]] = (IDMVehicle, MDPVehicle)
+    survival_is_success: ClassVar[bool] = True  # the task: drive the whole episode without crashing
 
 
 DOMAIN = Highway

@@ -72,6 +72,9 @@ class Intersection(TrafficDomain):
     observe_intentions: bool = False  # Kinematics: also observe where each vehicle is going (cos_d, sin_d)
     neighbour_vehicles_connected_lanes: bool = False  # traffic sees leaders on the next lane segment (v2)
 
+    def _arrived(self, u) -> bool:
+        return all(u.has_arrived(v) for v in u.controlled_vehicles)
+
     def _config(self) -> dict:
         observation = IntersectionEnv.default_config()["observation"]
         intentions = ["cos_d", "sin_d"] if self.observe_intentions else []

@@ -31,7 +31,7 @@ import numpy as np
 import pyarrow as pa
 from gymnasium.envs.box2d import lunar_lander as ll
 
-from pifuzz_rllib.domains.base import StateRecord
+from pifuzz_rllib.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
 from pifuzz_rllib.domains.box2d import Box2DDomain
 from pifuzz_rllib.errors import NotRelaxable
 
@@ -124,6 +124,7 @@ class LunarLander(Box2DDomain):
     )
 
     env_id: str = "LunarLander-v3"
+    has_guard: ClassVar[bool] = True
 
     def _terrain_keys(self) -> tuple[str, ...]:
         return ("helipad_y", "terrain_y")
@@ -147,6 +148,19 @@ class LunarLander(Box2DDomain):
 
     def _observe(self, u: gym.Env) -> np.ndarray:
         return lander_observation(u)
+
+    def guard(self, env: gym.Env) -> bool:
+        """π-fuzz's guard: the lander is at least H/6 above the pad (not already falling onto it)."""
+        u = env.unwrapped
+        return u.lander.position.y - u.helipad_y >= H / 6
+
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        """Landed at rest (the body asleep) / crashed (the hull touched the ground) or flew off the screen /
+        the 1000-step limit."""
+        if not terminated:
+            return TIMEOUT
+        u = env.unwrapped
+        return FAILURE if u.game_over or abs(lander_state(u)[0]) >= 1.0 else SUCCESS
 
     def _replay(self, u: gym.Env, actions: list, obs: Any) -> Any:
         if u.continuous or u.enable_wind or u.render_mode is not None or not actions:

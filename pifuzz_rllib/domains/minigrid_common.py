@@ -36,7 +36,10 @@ from minigrid.core.world_object import WorldObj
 from minigrid.minigrid_env import MiniGridEnv
 
 from pifuzz_rllib.domains.base import (
+    FAILURE,
     RNG_TYPE,
+    SUCCESS,
+    TIMEOUT,
     Domain,
     StateRecord,
     elapsed_steps,
@@ -175,6 +178,13 @@ class MiniGridDomain(Domain):
     def make_env(self) -> gym.Env:
         base = gym.wrappers.OrderEnforcing(self._base_env())
         return FlatObservation(base, self.mission_features, self.mission_size)
+
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        """Goal reached (a positive reward ends the episode) / ended otherwise (a ball hit, a wrong ``done``,
+        toggle) / MiniGrid's ``max_steps``."""
+        if terminated:
+            return SUCCESS if reward > 0 else FAILURE
+        return TIMEOUT
 
     def snapshot(self, env: gym.Env) -> StateRecord:
         return {**common_record(env), **self._extra_record(env.unwrapped)}

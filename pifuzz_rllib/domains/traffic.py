@@ -50,7 +50,10 @@ import numpy as np
 import pyarrow as pa
 
 from pifuzz_rllib.domains.base import (
+    FAILURE,
     RNG_TYPE,
+    SUCCESS,
+    TIMEOUT,
     Domain,
     StateRecord,
     elapsed_steps,
@@ -253,6 +256,9 @@ class TrafficDomain(Domain):
     #: The vehicle classes a record may name (the env's ego and traffic classes).
     vehicle_classes: ClassVar[tuple[type, ...]]
 
+    #: Whether surviving to the env's ``duration`` is the task (highway) or a time-out (intersection).
+    survival_is_success: ClassVar[bool] = False
+
     remove: int = 2
 
     def __post_init__(self) -> None:
@@ -269,6 +275,20 @@ class TrafficDomain(Domain):
             warnings.filterwarnings("ignore", message=".*is out of date.*")
             env = gym.make(self.env_id, config=self._config())
         return FlatObservation(ObserveAfterStep(env))
+
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        """Crashed or left the road / arrived (intersection) or survived the episode (highway) / the
+        episode's ``duration`` (intersection)."""
+        u = env.unwrapped
+        if any(v.crashed for v in u.controlled_vehicles):
+            return FAILURE
+        if terminated:
+            return SUCCESS if self._arrived(u) else FAILURE
+        return SUCCESS if self.survival_is_success else TIMEOUT
+
+    def _arrived(self, u: Any) -> bool:
+        """Whether the ego has done the task before the time limit (no such end by default)."""
+        return False
 
     def _allowed(self) -> dict[str, type]:
         return {class_path(c): c for c in self.vehicle_classes}
