@@ -25,25 +25,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime
-import json
-import os
-import platform
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from provenance import write_json
 
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.domains.base import FAILURE, TIMEOUT
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.oracle import VERDICTS
-from pifuzz_rllib.oracle_workers import Oracle, TestResult
-from pifuzz_rllib.pool import read_pool
-from pifuzz_rllib.ray_session import start_ray
-from pifuzz_rllib.results import read_log
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.domains.base import FAILURE, TIMEOUT
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.oracle import VERDICTS, TestResult
+from pifuzz_rllib.distributed.oracle_workers import Oracle
+from pifuzz_rllib.distributed.session import start_ray
+from pifuzz_rllib.io.pool import read_pool
+from pifuzz_rllib.io.results import read_log
 
 
 def constant(action: int):
@@ -75,13 +71,21 @@ class Row:
 
 def doomed(result: TestResult, verdict: str) -> int:
     failed = {FAILURE, TIMEOUT}
-    return sum(1 for r in result.results if r.verdicts[verdict]
-               and set(r.outcomes) <= failed and set(r.outcomes_relaxed) <= failed)
+    return sum(
+        1
+        for r in result.results
+        if r.verdicts[verdict] and set(r.outcomes) <= failed and set(r.outcomes_relaxed) <= failed
+    )
 
 
 def row(name: str, result: TestResult) -> Row:
-    return Row(name, result.expected_reward, result.reset_success,
-               {v: len(result.bugs_by(v)) for v in VERDICTS}, {v: doomed(result, v) for v in VERDICTS})
+    return Row(
+        name,
+        result.expected_reward,
+        result.reset_success,
+        {v: len(result.bugs_by(v)) for v in VERDICTS},
+        {v: doomed(result, v) for v in VERDICTS},
+    )
 
 
 def spearman(x, y) -> float:
@@ -90,7 +94,7 @@ def spearman(x, y) -> float:
 
 
 def table(rows: list[Row]) -> str:
-    head = ("| policy | expected reward | success | " + " | ".join(f"{v} bugs (doomed)" for v in VERDICTS) + " |")
+    head = "| policy | expected reward | success | " + " | ".join(f"{v} bugs (doomed)" for v in VERDICTS) + " |"
     lines = [head, "|" + "---|" * (3 + len(VERDICTS))]
     for r in rows:
         cells = " | ".join(f"{r.bugs[v]} ({r.doomed[v]})" for v in VERDICTS)
@@ -101,20 +105,6 @@ def table(rows: list[Row]) -> str:
 def correlation_line(label: str, rewards, counts: dict[str, list[int]]) -> str:
     cells = ", ".join(f"{v} {spearman(rewards, counts[v]):+.2f}" for v in VERDICTS)
     return f"Spearman (expected reward, bugs) over {label}: {cells}"
-
-
-def machine() -> str:
-    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                if line.startswith("model name")), platform.processor()) if Path("/proc/cpuinfo").exists() else ""
-    return f"{os.cpu_count()} cores, {cpu}, {platform.system()} {platform.release()}"
-
-
-def commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True, cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -153,8 +143,10 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         oracle.shutdown()
 
-    print(f"{domain.name}, {len(pool)} pairs ({args.pool}), N = {settings.runs}, no early exit, "
-          f"{episodes} episodes from resets per policy\n")
+    print(
+        f"{domain.name}, {len(pool)} pairs ({args.pool}), N = {settings.runs}, no early exit, "
+        f"{episodes} episodes from resets per policy\n"
+    )
     print(table(rows))
     correlations = {}
     trained = [r for r in rows if r.policy.startswith(f"{Path(args.run).name} ")] if args.run else []
@@ -169,13 +161,16 @@ def main(argv: list[str] | None = None) -> None:
         rewards = [t.expected_reward for t in log]
         print(correlation_line(f"the run's {len(log)} tests (its own test log, early exit)", rewards, counts))
         correlations["test_log"] = {v: spearman(rewards, counts[v]) for v in VERDICTS}
-    if args.json:
-        out = {"commit": commit(), "machine": machine(), "date": datetime.date.today().isoformat(),
-               "command": " ".join(["python", "benchmarks/bug_signal.py", *(argv or sys.argv[1:])]),
-               "domain": domain.name, "pool": args.pool, "pairs": len(pool), "runs": settings.runs,
-               "reset_episodes": episodes, "rows": [dataclasses.asdict(r) for r in rows],
-               "correlations": correlations}
-        Path(args.json).write_text(json.dumps(out, indent=2))
+    write_json(
+        args.json,
+        domain=domain.name,
+        pool=args.pool,
+        pairs=len(pool),
+        runs=settings.runs,
+        reset_episodes=episodes,
+        rows=[dataclasses.asdict(r) for r in rows],
+        correlations=correlations,
+    )
 
 
 if __name__ == "__main__":

@@ -20,14 +20,18 @@ ratio can exceed the core count.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
 import numpy as np
+from provenance import write_json
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.fuzzer import fuzz
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
+from pifuzz_rllib.distributed.session import start_ray
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -64,8 +68,6 @@ def measure(name: str, seconds: float) -> dict:
 
 
 def compare_workers(name: str, pairs: int, workers: int) -> dict:
-    from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-
     config = load_config(CONFIGS / f"{name}.yaml", **{"fuzz.pairs": pairs})
     domain = config.domain.build()
     start = time.perf_counter()
@@ -82,12 +84,10 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=120.0, help="time budget per domain")
     p.add_argument("--domains", nargs="+", default=domains.names(), choices=domains.names())
     p.add_argument("--workers-pairs", type=int, help="time N pairs with 1 worker against one per core")
+    p.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
     args = p.parse_args()
+    rows = []
     if args.workers_pairs:
-        import os
-
-        from pifuzz_rllib.ray_session import start_ray
-
         workers = os.cpu_count()
         start_ray(num_cpus=workers)
         print(f"| domain | pairs | 1 local fuzzer (s) | {workers} Ray workers (s) | speed-up |")
@@ -96,6 +96,8 @@ def main() -> None:
             r = compare_workers(name, args.workers_pairs, workers)
             speedup = r["one"] / r["many"]
             print(f"| {name} | {r['pairs']} | {r['one']:.1f} | {r['many']:.1f} | {speedup:.2f} |", flush=True)
+            rows.append({**r, "speedup": speedup})
+        write_json(args.json, workers=workers, rows=rows)
         return
     print("| domain | pool size | pairs found | in (s) | pairs/s | full pool (s) | straight-line (s) |")
     print("|---|---|---|---|---|---|---|")
@@ -107,6 +109,8 @@ def main() -> None:
             f"| {r['full']:.0f} ({measured}) | {r['linear']:.0f} |",
             flush=True,
         )
+        rows.append({**r, "measured": measured == "measured"})
+    write_json(args.json, seconds=args.seconds, rows=rows)
 
 
 if __name__ == "__main__":

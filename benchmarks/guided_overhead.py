@@ -22,8 +22,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.ray_session import start_ray
+from provenance import write_json
+
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.distributed.session import start_ray
 from pifuzz_rllib.training import GuidedTraining
 
 
@@ -40,10 +42,17 @@ def run_mode(config, mode: str, pool: str) -> dict:
     waits = sum(r["test_wait_seconds"] for r in rows)
     train_seconds = sum(r["seconds"] for r in rows) - waits
     return {
-        "mode": mode, "env_steps": run.env_steps, "train_seconds": train_seconds, "wall": wall, "waits": waits,
-        "steps_per_s": run.env_steps / train_seconds, "bug_starts": sum(r["bug_starts"] for r in rows),
-        "tests": len(run.records), "oracle_seconds": sum(r.wall_time for r in run.records),
-        "return": rows[-1]["ordinary_return_mean"], "c_unique": rows[-1]["c_unique"],
+        "mode": mode,
+        "env_steps": run.env_steps,
+        "train_seconds": train_seconds,
+        "wall": wall,
+        "waits": waits,
+        "steps_per_s": run.env_steps / train_seconds,
+        "bug_starts": sum(r["bug_starts"] for r in rows),
+        "tests": len(run.records),
+        "oracle_seconds": sum(r.wall_time for r in run.records),
+        "return": rows[-1]["ordinary_return_mean"],
+        "c_unique": rows[-1]["c_unique"],
     }
 
 
@@ -54,20 +63,38 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=20)
     p.add_argument("--test-frequency", type=float, default=0.1)
     p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
     args = p.parse_args()
-    config = load_config(args.config, **{"train.iterations": args.iterations,
-                                         "train.test_frequency": args.test_frequency,
-                                         "train.checkpoint_every": args.iterations})
+    config = load_config(
+        args.config,
+        **{
+            "train.iterations": args.iterations,
+            "train.test_frequency": args.test_frequency,
+            "train.checkpoint_every": args.iterations,
+        },
+    )
     start_ray()
     results = [run_mode(config, mode, args.pool) for _ in range(args.repeats) for mode in ("standard", "guided")]
-    print(f"{'mode':9} {'env steps':>9} {'train s':>8} {'steps/s':>8} {'bug starts':>10} {'tests':>5} "
-          f"{'oracle s':>8} {'waited s':>8} {'|C|':>5} {'return':>8}")
+    print(
+        f"{'mode':9} {'env steps':>9} {'train s':>8} {'steps/s':>8} {'bug starts':>10} {'tests':>5} "
+        f"{'oracle s':>8} {'waited s':>8} {'|C|':>5} {'return':>8}"
+    )
     for r in results:
-        print(f"{r['mode']:9} {r['env_steps']:9d} {r['train_seconds']:8.1f} {r['steps_per_s']:8.0f} "
-              f"{r['bug_starts']:10d} {r['tests']:5d} {r['oracle_seconds']:8.1f} {r['waits']:8.1f} {r['c_unique']:5d} "
-              f"{r['return']:8.2f}")
+        print(
+            f"{r['mode']:9} {r['env_steps']:9d} {r['train_seconds']:8.1f} {r['steps_per_s']:8.0f} "
+            f"{r['bug_starts']:10d} {r['tests']:5d} {r['oracle_seconds']:8.1f} {r['waits']:8.1f} {r['c_unique']:5d} "
+            f"{r['return']:8.2f}"
+        )
     rate = {m: sum(r["steps_per_s"] for r in results if r["mode"] == m) / args.repeats for m in ("standard", "guided")}
     print(f"guided / standard env steps per second: {rate['guided'] / rate['standard']:.2f}")
+    write_json(
+        args.json,
+        config=args.config,
+        pool=args.pool,
+        iterations=args.iterations,
+        runs=results,
+        guided_over_standard=rate["guided"] / rate["standard"],
+    )
 
 
 if __name__ == "__main__":

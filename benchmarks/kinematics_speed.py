@@ -22,8 +22,9 @@ import time
 
 import numpy as np
 from highway_env.envs.common.observation import KinematicObservation
+from provenance import write_json
 
-from pifuzz_rllib import domains
+from pifuzz_rllib.core import domains
 
 
 def episode(env, seed: int, library: bool) -> tuple[float, list[np.ndarray], list[float]]:
@@ -49,7 +50,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=20, help="episodes per domain and side")
     ap.add_argument("--domains", nargs="+", default=["highway", "intersection"])
+    ap.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
     args = ap.parse_args()
+    rows = []
     print("| domain | env steps | (a) highway-env ms/step | (b) numpy ms/step | (a)/(b) | identical |")
     print("|---|---|---|---|---|---|")
     for name in args.domains:
@@ -62,8 +65,20 @@ def main() -> None:
             sb, obs_b, rew_b = episode(env, seed, library=False)
             time_a, time_b, steps = time_a + sa, time_b + sb, steps + len(obs_b)
             identical &= rew_a == rew_b and all(np.array_equal(x, y) for x, y in zip(obs_a, obs_b, strict=True))
-        print(f"| {name} | {steps} | {1000 * time_a / steps:.1f} | {1000 * time_b / steps:.1f} "
-              f"| {time_a / time_b:.2f} | {identical} |")
+        print(
+            f"| {name} | {steps} | {1000 * time_a / steps:.1f} | {1000 * time_b / steps:.1f} "
+            f"| {time_a / time_b:.2f} | {identical} |"
+        )
+        rows.append(
+            {
+                "domain": name,
+                "steps": steps,
+                "ms_per_step_highway_env": 1000 * time_a / steps,
+                "ms_per_step_numpy": 1000 * time_b / steps,
+                "identical": bool(identical),
+            }
+        )
+    write_json(args.json, episodes=args.episodes, rows=rows)
 
 
 if __name__ == "__main__":

@@ -30,32 +30,42 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
+from provenance import write_json
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.tune.registry import register_env
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.oracle import OracleSettings, is_bug, run_seed
-from pifuzz_rllib.pool import read_pool, write_pool
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.oracle import OracleSettings, is_bug, run_seed
+from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
+from pifuzz_rllib.distributed.oracle_workers import Oracle
+from pifuzz_rllib.distributed.session import start_ray
+from pifuzz_rllib.io.pool import read_pool, write_pool
+from pifuzz_rllib.rllib.policy import build_policy, load_checkpoint, snapshot_from_algorithm
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
 def trained_ppo_snapshot(domain, iterations: int = 40):
     """PPO with RLlib's default model on lunar-lander, trained briefly; its weights."""
-    from ray.rllib.algorithms.ppo import PPOConfig
-    from ray.tune.registry import register_env
-
-    from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
-
     register_env("bench-lunar", lambda cfg: domain.make_env())
     algo = (
         PPOConfig()
         .environment("bench-lunar")
         .env_runners(num_env_runners=1, num_envs_per_env_runner=4)
-        .training(train_batch_size_per_learner=4000, minibatch_size=128, num_epochs=6, lr=3e-4,
-                  gamma=0.99, lambda_=0.98, entropy_coeff=0.01)
+        .training(
+            train_batch_size_per_learner=4000,
+            minibatch_size=128,
+            num_epochs=6,
+            lr=3e-4,
+            gamma=0.99,
+            lambda_=0.98,
+            entropy_coeff=0.01,
+        )
         .build_algo()
     )
-    for i in range(iterations):
+    for _ in range(iterations):
         result = algo.train()
     print(f"trained PPO: return {result['env_runners']['episode_return_mean']:.0f} after {iterations} iterations")
     snapshot = snapshot_from_algorithm(algo)
@@ -106,19 +116,14 @@ def main() -> None:
     p.add_argument("--pairs", type=int, default=200)
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--checkpoint", help="an RLlib lunar-lander checkpoint (default: train PPO briefly)")
+    p.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
     args = p.parse_args()
-
-    from pifuzz_rllib.oracle_workers import Oracle
-    from pifuzz_rllib.ray_session import start_ray
-    from pifuzz_rllib.rllib_policy import build_policy
 
     start_ray(num_cpus=2)
     domain = domains.get("lunar-lander")
     if args.pool:
         pool = read_pool(args.pool, expect=domain)
     else:
-        from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-
         config = load_config(CONFIGS / "lunar-lander.yaml", **{"fuzz.pairs": args.pairs})
         pool = fuzz_on_workers(domain, config.fuzz, config.seed, workers=2)
         path = Path(tempfile.gettempdir()) / f"lunar-{args.pairs}.parquet"
@@ -127,13 +132,9 @@ def main() -> None:
     settings = OracleSettings(runs=args.runs, seed=0)
     env = domain.make_env()
     if args.checkpoint:
-        from pifuzz_rllib.rllib_policy import load_checkpoint
-
         snapshot = load_checkpoint(args.checkpoint, env.observation_space, env.action_space)
     else:
         snapshot = trained_ppo_snapshot(domain)
-
-    import torch
 
     torch.set_num_threads(1)
     policy = build_policy(snapshot, env.action_space)
@@ -153,8 +154,9 @@ def main() -> None:
 
     (t_b, steps_b, verdicts_b), (t_c, _, verdicts_c) = timed[1], timed[2]
     runs_b = timed_runs[1]
-    replayed = sum(runs * (len(pool.s[pid]["actions"]) + len(pool.s_relaxed[pid]["actions"]))
-                   for pid, runs in enumerate(runs_b))
+    replayed = sum(
+        runs * (len(pool.s[pid]["actions"]) + len(pool.s_relaxed[pid]["actions"])) for pid, runs in enumerate(runs_b)
+    )
     print("| measure | value |\n|---|---|")
     print(f"| (a) sequential, all N runs | {t_a:.1f} s, {steps_a / t_a:.0f} env steps/s |")
     print(f"| (b) batched + early exit, 1 worker | {t_b:.1f} s, {steps_b / t_b:.0f} env steps/s |")
@@ -163,10 +165,27 @@ def main() -> None:
     print(f"| (b)/(a) speed-up | {t_a / t_b:.2f} |")
     print(f"| (c)/(b) speed-up | {t_b / t_c:.2f} |")
     print(f"| (b) env steps/s against (d) | {100 * steps_b / t_b / raw:.0f}% |")
-    print(f"| (b) steps replayed to restore start states | {replayed} (episodes: {steps_b}); "
-          f"with them, {100 * (steps_b + replayed) / t_b / raw:.0f}% of (d) |")
-    print(f"| verdicts identical (a) = (b) = (c) | {verdicts_a == verdicts_b == verdicts_c} "
-          f"({sum(verdicts_b)} bugs of {len(pool)}) |")
+    print(
+        f"| (b) steps replayed to restore start states | {replayed} (episodes: {steps_b}); "
+        f"with them, {100 * (steps_b + replayed) / t_b / raw:.0f}% of (d) |"
+    )
+    print(
+        f"| verdicts identical (a) = (b) = (c) | {verdicts_a == verdicts_b == verdicts_c} "
+        f"({sum(verdicts_b)} bugs of {len(pool)}) |"
+    )
+    write_json(
+        args.json,
+        pool=args.pool,
+        pairs=len(pool),
+        runs=args.runs,
+        sequential_s=t_a,
+        one_worker_s=t_b,
+        two_workers_s=t_c,
+        raw_steps_per_s=raw,
+        episode_steps=steps_b,
+        replayed_steps=replayed,
+        identical=verdicts_a == verdicts_b == verdicts_c,
+    )
 
 
 if __name__ == "__main__":

@@ -14,11 +14,10 @@ import sys
 import time
 from pathlib import Path
 
-from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.core.errors import PifuzzError
 
 EXIT_BAD_INPUT = 2
 FIGURE_FORMATS = ("png", "pdf", "svg")
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
 def _given(options: dict) -> dict:
@@ -30,32 +29,53 @@ def _fuzz_pool(config, policy, address: str | None, quiet: bool):
     """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``)."""
     from tqdm import tqdm
 
-    from pifuzz_rllib.fuzzer import fuzz
-
     domain = config.domain.build()
     spec = config.fuzz.solvable_by
     reference = None if spec is None else _policy_source(spec, domain.make_env())
     with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=quiet) as bar:
+
         def progress(n: int) -> None:
             bar.update(n - bar.n)
 
         if config.fuzz.workers == 1 and not address:
-            return fuzz(domain, config.fuzz, config.seed, policy, progress, reference)
-        from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-        from pifuzz_rllib.ray_session import start_ray
+            return _fuzz_here(domain, config, policy, progress, reference)
+        from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
+        from pifuzz_rllib.distributed.session import start_ray
 
         start_ray(address)
         return fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress, reference)
 
 
-def _fuzz(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.config import load_config
-    from pifuzz_rllib.pool import write_pool
+def _fuzz_here(domain, config, policy, progress, reference):
+    """π-fuzz in this process; RLlib is imported only if a policy is a checkpoint's weights."""
+    from pifuzz_rllib.core.fuzzer import fuzz
+    from pifuzz_rllib.core.policies import batched
 
-    config = load_config(args.config, **_given({"fuzz.pairs": args.pairs, "fuzz.workers": args.workers,
-                                                "fuzz.solvable_by": args.solvable_by,
-                                                "fuzz.solvable_runs": args.solvable_runs,
-                                                "fuzz.guard": True if args.guard else None, "seed": args.seed}))
+    if all(p is None or callable(p) for p in (policy, reference)):
+        judge = None if reference is None else batched(reference)
+        return fuzz(domain, config.fuzz, config.seed, policy, progress, judge)
+    from pifuzz_rllib.distributed.fuzz_workers import fuzz_from
+
+    return fuzz_from(domain, config.fuzz, config.seed, policy, progress, reference)
+
+
+def _fuzz(args: argparse.Namespace) -> None:
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.io.pool import write_pool
+
+    config = load_config(
+        args.config,
+        **_given(
+            {
+                "fuzz.pairs": args.pairs,
+                "fuzz.workers": args.workers,
+                "fuzz.solvable_by": args.solvable_by,
+                "fuzz.solvable_runs": args.solvable_runs,
+                "fuzz.guard": True if args.guard else None,
+                "seed": args.seed,
+            }
+        ),
+    )
     domain = config.domain.build()
     policy = _policy_source(args.policy, domain.make_env()) if args.policy else None
     if not Path(args.out).parent.is_dir():
@@ -73,16 +93,18 @@ def _fuzz(args: argparse.Namespace) -> None:
         print(f"guard: {c['guarded']} novel states refused")
     if config.fuzz.solvable_by:
         tried = len(pool) + c["not_solvable"]
-        print(f"solvable by {config.fuzz.solvable_by}: kept {len(pool)} of {tried} novel states "
-              f"({len(pool) / tried:.0%}; {config.fuzz.solvable_runs} runs each, {c['solvable_env_steps']} env steps)")
+        print(
+            f"solvable by {config.fuzz.solvable_by}: kept {len(pool)} of {tried} novel states "
+            f"({len(pool) / tried:.0%}; {config.fuzz.solvable_runs} runs each, {c['solvable_env_steps']} env steps)"
+        )
 
 
 def _policy_source(spec: str, env):
     """What the oracle or fuzzer workers get for ``--policy``: a weight snapshot or a callable."""
-    from pifuzz_rllib.policies import is_checkpoint, load_callable
+    from pifuzz_rllib.core.policies import is_checkpoint, load_callable
 
     if is_checkpoint(spec):
-        from pifuzz_rllib.rllib_policy import load_checkpoint
+        from pifuzz_rllib.rllib.policy import load_checkpoint
 
         return load_checkpoint(spec, env.observation_space, env.action_space)
     import ray
@@ -95,49 +117,76 @@ def _policy_source(spec: str, env):
 def _test(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from pifuzz_rllib.config import OracleConfig, load_config, validate
-    from pifuzz_rllib.oracle_workers import Oracle
-    from pifuzz_rllib.pool import read_pool
-    from pifuzz_rllib.ray_session import start_ray
-    from pifuzz_rllib.results import write_results
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.distributed.oracle_workers import Oracle
+    from pifuzz_rllib.distributed.session import start_ray
+    from pifuzz_rllib.io.pool import read_pool
+    from pifuzz_rllib.io.results import write_results
 
     if not Path(args.out).parent.is_dir():
         raise PifuzzError(f"{args.out}: output folder does not exist")
-    given = {"oracle.runs": args.runs, "oracle.batch": args.batch, "oracle.discount": args.discount,
-             "oracle.workers": args.workers, "oracle.reset_episodes": args.reset_episodes,
-             "oracle.verdict": args.verdict, "seed": args.seed}
+    given = {
+        "oracle.runs": args.runs,
+        "oracle.batch": args.batch,
+        "oracle.discount": args.discount,
+        "oracle.workers": args.workers,
+        "oracle.reset_episodes": args.reset_episodes,
+        "oracle.verdict": args.verdict,
+        "seed": args.seed,
+    }
     given.update({"oracle.greedy": False} if args.stochastic else {})
     given.update({"oracle.early_exit": False} if args.no_early_exit else {})
     given = _given(given)
     if args.config:  # the user's config: the pool must be of its domain
         config = load_config(args.config, **given)
         pool = read_pool(args.pool, expect=config.domain.build())
-    else:  # only the oracle section of the domain's shipped config, if there is one
+    else:  # the oracle section of the shipped config of the pool's domain (whatever the pool's domain options)
         pool = read_pool(args.pool)
-        default = CONFIGS / f"{pool.domain.name}.yaml"
-        config = load_config(default, **given) if default.exists() else None
-    if config is not None:
-        oracle_config, seed = config.oracle, config.seed
-    else:  # installed without the repo's configs/: the built-in defaults
-        seed = given.pop("seed", 0)
-        oracle_config = validate(OracleConfig, {k.removeprefix("oracle."): v for k, v in given.items()}, "options")
-    settings = oracle_config.settings(seed)
+        config = load_config(pool.domain.name, **given)
+    oracle_config = config.oracle
+    settings = oracle_config.settings(config.seed)
     source = _policy_source(args.policy, pool.domain.make_env())
     start_ray(args.address)
-    oracle = Oracle(pool, workers=oracle_config.workers, num_cpus=oracle_config.num_cpus,
-                    resources=oracle_config.resources)
+    oracle = Oracle(
+        pool, workers=oracle_config.workers, num_cpus=oracle_config.num_cpus, resources=oracle_config.resources
+    )
     with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
-        pending = oracle.submit(source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}",
-                                progress=True)
+        pending = oracle.submit(
+            source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}", progress=True
+        )
         result = pending.result(progress=lambda n: bar.update(n - bar.n))
-    from pifuzz_rllib.oracle import VERDICTS
+    from pifuzz_rllib.core.oracle import VERDICTS
 
-    summary = {"pairs": len(result.results), "bugs": len(result.bugs), "runs": result.runs,
-               "env_steps": result.env_steps, "seconds": result.seconds, "expected_reward": result.expected_reward,
-               "bugs_by_verdict": {v: len(result.bugs_by(v)) for v in VERDICTS}, "outcomes": result.outcome_counts()}
-    write_results(args.out, result, pool.domain, {"policy": args.policy, "pool": str(args.pool),
-                                                   "workers": len(oracle.workers),
-                                                   "settings": dataclasses.asdict(settings), "summary": summary})
+    summary = {
+        "pairs": len(result.results),
+        "bugs": len(result.bugs),
+        "runs": result.runs,
+        "env_steps": result.env_steps,
+        "seconds": result.seconds,
+        "expected_reward": result.expected_reward,
+        "bugs_by_verdict": {v: len(result.bugs_by(v)) for v in VERDICTS},
+        "outcomes": result.outcome_counts(),
+    }
+    write_results(
+        args.out,
+        result,
+        pool.domain,
+        {
+            "policy": args.policy,
+            "pool": str(args.pool),
+            "workers": len(oracle.workers),
+            "settings": dataclasses.asdict(settings),
+            "summary": summary,
+        },
+    )
+    if args.report:
+        from pifuzz_rllib.render import write_report
+        from pifuzz_rllib.rllib.policy import resolve
+
+        env = pool.domain.make_env()
+        policy = resolve(source, env.observation_space, env.action_space, settings.greedy, settings.seed)
+        report = write_report(Path(args.report), result, pool, policy, settings, f"policy {args.policy}")
+        print(f"report -> {report}", file=sys.stderr)
     expected = f", expected reward {result.expected_reward:.2f}" if result.reset_returns else ""
     print(
         f"{summary['pairs']} pairs, {summary['bugs']} bugs ({settings.verdict} verdict), {result.runs} runs, "
@@ -153,7 +202,7 @@ def _test(args: argparse.Namespace) -> None:
 
 def _train_pool(config, out: Path, given: str | None, address: str | None, quiet: bool) -> Path:
     """The pool D of a run: ``--pool``, else ``train.pool``, else one fuzzed into ``out/pool.parquet``."""
-    from pifuzz_rllib.pool import write_pool
+    from pifuzz_rllib.io.pool import write_pool
 
     path = given or config.train.pool
     if path is not None:
@@ -168,19 +217,21 @@ def _train_pool(config, out: Path, given: str | None, address: str | None, quiet
 
 def _train_config(args: argparse.Namespace, **options):
     """The run config of ``pifuzz train`` / ``sweep``, which must have a train section."""
-    from pifuzz_rllib.config import load_config
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.rllib.algo_config import check_model
 
     given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, **options}
     config = load_config(args.config, **_given(given))
     if config.train is None:
         raise PifuzzError(f"{args.config}: no train section")
+    check_model(config.train.model)  # before Ray starts
     return config
 
 
 def _train(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from pifuzz_rllib.ray_session import start_ray
+    from pifuzz_rllib.distributed.session import start_ray
     from pifuzz_rllib.training import GuidedTraining
 
     config = _train_config(args, seed=args.seed, **{"train.pool": args.pool})
@@ -193,12 +244,21 @@ def _train(args: argparse.Namespace) -> None:
     run = GuidedTraining(config, args.mode, out, pool, resume=args.resume)
     t = config.train
     try:
-        with tqdm(total=t.iterations, initial=run.iteration, desc=f"train {args.mode} {config.domain.name}",
-                  unit="it", disable=args.quiet) as bar:
+        with tqdm(
+            total=t.iterations,
+            initial=run.iteration,
+            desc=f"train {args.mode} {config.domain.name}",
+            unit="it",
+            disable=args.quiet,
+        ) as bar:
+
             def progress(row, run) -> None:
                 bugs = "-" if run.last_bugs is None else run.last_bugs
-                bar.set_postfix_str(f"return {row['ordinary_return_mean']:.2f} p* {row['p_star']:.3f} "
-                                    f"|C| {row['c_unique']}/{row['c_total']} last test bugs {bugs}", refresh=False)
+                bar.set_postfix_str(
+                    f"return {row['ordinary_return_mean']:.2f} p* {row['p_star']:.3f} "
+                    f"|C| {row['c_unique']}/{row['c_total']} last test bugs {bugs}",
+                    refresh=False,
+                )
                 bar.update(row["iteration"] - bar.n)
 
             run.train(progress)
@@ -206,8 +266,10 @@ def _train(args: argparse.Namespace) -> None:
         run.stop()
     last = run.records[-1] if run.records else None
     tail = f", last test: {last.bugs} bugs, expected reward {last.expected_reward:.2f}" if last else ""
-    print(f"{run.iteration} iterations, {run.env_steps} env steps, {len(run.records)} tests, "
-          f"|C| {run.train_rows[-1]['c_unique']} distinct / {run.train_rows[-1]['c_total']} total{tail} -> {out}")
+    print(
+        f"{run.iteration} iterations, {run.env_steps} env steps, {len(run.records)} tests, "
+        f"|C| {run.train_rows[-1]['c_unique']} distinct / {run.train_rows[-1]['c_total']} total{tail} -> {out}"
+    )
 
 
 def _check_trial_fits(config, workers: int) -> None:
@@ -218,13 +280,15 @@ def _check_trial_fits(config, workers: int) -> None:
 
     need, have = sum(b.get("CPU", 0) for b in trial_resources(config, workers)), ray.cluster_resources().get("CPU", 0)
     if need > have:
-        raise PifuzzError(f"a trial needs {need:g} CPUs (learner, {config.train.env_runners} env runners, {workers} "
-                          f"oracle workers) but this machine's Ray has {have:g}; pass --env-runners 0 "
-                          "(the learner then samples) or fewer --workers")
+        raise PifuzzError(
+            f"a trial needs {need:g} CPUs (learner, {config.train.env_runners} env runners, {workers} "
+            f"oracle workers) but this machine's Ray has {have:g}; pass --env-runners 0 "
+            "(the learner then samples) or fewer --workers"
+        )
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.ray_session import cluster_address, start_ray
+    from pifuzz_rllib.distributed.session import cluster_address, start_ray
     from pifuzz_rllib.sweep import sweep, trial_dir
 
     config = _train_config(args, **{"train.env_runners": args.env_runners})
@@ -241,16 +305,25 @@ def _sweep(args: argparse.Namespace) -> None:
     failed = [r for r in grid if r.error is not None]
     for r in grid:
         m = r.metrics or {}
-        print(f"{r.config['mode']:8} seed {r.config['seed']}: {m.get('iteration', 0)} iterations, "
-              f"return {m.get('ordinary_return_mean', float('nan')):.2f}, |C| {m.get('c_unique', 0)}"
-              f"{' FAILED: ' + str(r.error).splitlines()[0] if r.error else ''}")
+        print(
+            f"{r.config['mode']:8} seed {r.config['seed']}: {m.get('iteration', 0)} iterations, "
+            f"return {m.get('ordinary_return_mean', float('nan')):.2f}, |C| {m.get('c_unique', 0)}"
+            f"{' FAILED: ' + str(r.error).splitlines()[0] if r.error else ''}"
+        )
     if failed:
         raise PifuzzError(f"{len(failed)} of {len(grid)} trials failed; their folders are under {out}")
 
 
 def _summary(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.report import (checked_span, has_rewards, interval_table, markdown_table, plot_figures,
-                                     run_folders, summarise)
+    from pifuzz_rllib.report import (
+        checked_span,
+        has_rewards,
+        interval_table,
+        markdown_table,
+        plot_figures,
+        run_folders,
+        summarise,
+    )
 
     if args.figure is not None and Path(args.figure).suffix.lstrip(".") not in FIGURE_FORMATS:
         raise PifuzzError(f"{args.figure}: the figure must end in one of .{', .'.join(FIGURE_FORMATS)}")
@@ -266,8 +339,101 @@ def _summary(args: argparse.Namespace) -> None:
         print(f"Fig. 1 and Fig. 2 -> {args.figure}")
 
 
+def _replay_pair(path: str, pair: int):
+    """(domain, s', s) of pair ``pair`` of a pool file, or (domain, s', None) of the bug state of a bug-multiset
+    file first found on that pair (C holds no s)."""
+    from pifuzz_rllib.io.bugs import KIND as BUGS_KIND
+    from pifuzz_rllib.io.bugs import SCHEMA_VERSION as BUGS_VERSION
+    from pifuzz_rllib.io.bugs import read_bugs
+    from pifuzz_rllib.io.files import file_domain, file_kind, read_header
+    from pifuzz_rllib.io.pool import read_pool
+
+    if file_kind(path) == BUGS_KIND:
+        domain = file_domain(Path(path), read_header(path, BUGS_KIND, BUGS_VERSION))
+        states, _, pair_ids, _ = read_bugs(path, domain).entries()
+        if pair not in pair_ids:
+            raise PifuzzError(f"{path}: no bug state of C was found on pair {pair} (pairs: {sorted(pair_ids)[:10]}...)")
+        return domain, states[pair_ids.index(pair)].as_py(), None
+    pool = read_pool(path)
+    if not 0 <= pair < len(pool):
+        raise PifuzzError(f"{path}: no pair {pair}; the pool has pairs 0 to {len(pool) - 1}")
+    return pool.domain, pool.s_relaxed[pair], pool.s[pair]
+
+
+def _replay(args: argparse.Namespace) -> None:
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.oracle import run_seed
+    from pifuzz_rllib.render import render_pair, write_movie
+    from pifuzz_rllib.rllib.policy import resolve
+
+    if Path(args.out).suffix not in (".gif", ".mp4"):
+        raise PifuzzError(f"{args.out}: the output must end in .gif or .mp4")
+    if not Path(args.out).parent.is_dir():
+        raise PifuzzError(f"{args.out}: output folder does not exist")
+    if args.every < 1 or args.fps < 1:
+        raise PifuzzError("--every and --fps must be at least 1")
+    domain, s_relaxed, s = _replay_pair(args.pool, args.pair)
+    seed = load_config(args.config or domain.name).seed if args.seed is None else args.seed
+    env = domain.make_env()
+    policy = resolve(_policy_source(args.policy, env), env.observation_space, env.action_space, greedy=True)
+    env_seed = run_seed(seed, args.pair, args.run_index)
+    pictures, runs = render_pair(domain, s_relaxed, s, env_seed, policy, args.every)
+    write_movie(args.out, pictures, args.fps)
+    print(
+        f"pair {args.pair}, run {args.run_index} (env seed {env_seed}): "
+        + "; ".join(f"from {side} return {r.ret:.2f}, {r.outcome} after {r.steps} steps" for side, r in runs.items())
+        + f" -> {args.out}"
+    )
+
+
+def _scored_policy(args: argparse.Namespace):
+    """(run config, policy source, name) of ``pifuzz score``'s POLICY: a run folder (its newest checkpoint), a
+    checkpoint, or MODULE:FUNCTION; the config is the checkpoint's own unless ``--config`` is given."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.io.runs import CONFIG, latest_checkpoint
+
+    spec = Path(args.policy)
+    if (spec / "checkpoints").is_dir():
+        spec = latest_checkpoint(spec) or spec
+    if args.config:
+        config = load_config(args.config)
+    elif (spec / CONFIG).is_file():
+        config = load_config(spec / CONFIG)
+    else:
+        raise PifuzzError(f"{args.policy}: names no run config of its own; pass --config (e.g. --config lunar-lander)")
+    policy = str(spec) if spec.exists() else args.policy
+    return config, _policy_source(policy, config.domain.build().make_env()), policy
+
+
+def _score(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from pifuzz_rllib.core.domains.base import OUTCOMES
+    from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, reset_seeds
+    from pifuzz_rllib.rllib.policy import resolve
+
+    if args.episodes < 1:
+        raise PifuzzError(f"--episodes must be at least 1, got {args.episodes}")
+    config, source, name = _scored_policy(args)
+    domain = config.domain.build()
+    env = domain.make_env()
+    seed = config.seed if args.seed is None else args.seed
+    policy = resolve(source, env.observation_space, env.action_space, greedy=not args.stochastic, seed=seed)
+    runner = LockstepRunner(
+        domain, policy, OracleSettings(seed=seed, batch=max(2, min(64, args.episodes))), name=f"policy {name}"
+    )
+    returns, outcomes, steps = runner.reset_returns(reset_seeds(seed, args.episodes))
+    sem = np.std(returns, ddof=1) / np.sqrt(len(returns)) if len(returns) > 1 else float("nan")
+    print(
+        f"{name}: {args.episodes} episodes from {domain.name} resets (seed {seed}, "
+        f"{'sampled' if args.stochastic else 'greedy'} actions): return {np.mean(returns):.2f} ± {sem:.2f} (sem), "
+        + ", ".join(f"{outcomes.count(o)} {o}" for o in OUTCOMES)
+        + f", {steps / len(returns):.1f} steps each"
+    )
+
+
 def _pool_info(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.pool import pool_info
+    from pifuzz_rllib.io.pool import pool_info
 
     info = pool_info(args.pool)
     print(f"domain: {info['domain']}")
@@ -280,7 +446,11 @@ def _pool_info(args: argparse.Namespace) -> None:
 
 def _train_options(p: argparse.ArgumentParser, pool: str, out: str) -> None:
     """The options ``pifuzz train`` and ``pifuzz sweep`` share."""
-    p.add_argument("--config", required=True, help="run config with a train section, e.g. configs/lunar-lander.yaml")
+    p.add_argument(
+        "--config",
+        required=True,
+        help="run config with a train section: a shipped config's name (lunar-lander) or a path",
+    )
     p.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
     p.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
     p.add_argument("--pool", help=pool)
@@ -293,19 +463,29 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     f = sub.add_parser("fuzz", help="build a pair pool D with π-fuzz")
-    f.add_argument("--config", required=True, help="run config, e.g. configs/lunar-lander.yaml")
+    f.add_argument("--config", required=True, help="run config: a shipped config's name (lunar-lander) or a path")
     f.add_argument("--pairs", type=int, help="pool size (overrides fuzz.pairs)")
     f.add_argument("--seed", type=int, help="seed (overrides seed)")
-    f.add_argument("--policy", help="the policy of the p_policy mutations: an RLlib checkpoint directory (its "
-                   "actions are sampled) or MODULE:FUNCTION (obs -> action)")
+    f.add_argument(
+        "--policy",
+        help="the policy of the p_policy mutations: an RLlib checkpoint directory (its "
+        "actions are sampled) or MODULE:FUNCTION (obs -> action)",
+    )
     f.add_argument("--workers", type=int, help="parallel fuzzer runs on Ray (overrides fuzz.workers)")
-    f.add_argument("--solvable-by", metavar="POLICY", help="keep a state only if this policy (MODULE:FUNCTION or "
-                   "checkpoint, greedy) succeeds from it in one of --solvable-runs runs (fuzz.solvable_by)")
-    f.add_argument("--solvable-runs", type=int, metavar="M",
-                   help="runs per state for --solvable-by (fuzz.solvable_runs)")
-    f.add_argument("--guard", action="store_true",
-                   help="apply the domain's π-fuzz guard (fuzz.guard; lunar-lander: the lander at least H/6 "
-                        "above the pad)")
+    f.add_argument(
+        "--solvable-by",
+        metavar="POLICY",
+        help="keep a state only if this policy (MODULE:FUNCTION or "
+        "checkpoint, greedy) succeeds from it in one of --solvable-runs runs (fuzz.solvable_by)",
+    )
+    f.add_argument(
+        "--solvable-runs", type=int, metavar="M", help="runs per state for --solvable-by (fuzz.solvable_runs)"
+    )
+    f.add_argument(
+        "--guard",
+        action="store_true",
+        help="apply the domain's π-fuzz guard (fuzz.guard; lunar-lander: the lander at least H/6 above the pad)",
+    )
     f.add_argument("--address", help="Ray cluster to run the workers on (default: a local Ray)")
     f.add_argument("--out", required=True, help="output Parquet file")
     f.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -314,38 +494,59 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser("test", help="test a policy on a pool with the oracle")
     t.add_argument("--pool", required=True, help="a pool Parquet file (pifuzz fuzz)")
     t.add_argument("--policy", required=True, help="an RLlib checkpoint directory, or MODULE:FUNCTION (obs -> action)")
-    t.add_argument("--config", help="run config whose oracle section gives the defaults "
-                                     "(default: configs/<the pool's domain>.yaml)")
+    t.add_argument(
+        "--config",
+        help="run config whose oracle section gives the defaults (default: the shipped config of the pool's domain)",
+    )
     t.add_argument("--runs", type=int, help="N: paired runs from s and s' per pair (oracle.runs)")
-    t.add_argument("--workers", type=int,
-                   help="oracle workers (oracle.workers; default: as many as the free CPUs hold)")
+    t.add_argument(
+        "--workers", type=int, help="oracle workers (oracle.workers; default: as many as the free CPUs hold)"
+    )
     t.add_argument("--seed", type=int, help="seeds the runs (seed)")
     t.add_argument("--discount", type=float, help="γ of the return (oracle.discount; 1: undiscounted)")
     t.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
     t.add_argument("--no-early-exit", action="store_true", help="do all N runs of every pair")
-    t.add_argument("--verdict", choices=["return", "return_solved", "outcome"],
-                   help="the verdict that counts (oracle.verdict): the paper's return comparison, that with the run "
-                        "from s solved, or π-fuzz's success-versus-failure")
+    t.add_argument(
+        "--verdict",
+        choices=["return", "return_solved", "outcome"],
+        help="the verdict that counts (oracle.verdict): the paper's return comparison, that with the run "
+        "from s solved, or π-fuzz's success-versus-failure",
+    )
     t.add_argument("--batch", type=int, help="live episodes per worker (oracle.batch)")
     t.add_argument("--reset-episodes", type=int, help="episodes from resets for the expected reward")
     t.add_argument("--address", help="Ray cluster to join (default: a local Ray)")
     t.add_argument("--out", required=True, help="output Parquet file, one row per pair")
+    t.add_argument(
+        "--report",
+        metavar="DIR",
+        help="also write DIR/report.md: the counts and the worst bugs, each with a GIF of its runs from s and s'",
+    )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(run=_test)
 
     r = sub.add_parser("train", help="testing-guided training (Algorithm 1) or standard training with the same tests")
-    _train_options(r, pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)",
-                   out="run folder: checkpoints, logs, TensorBoard events, config")
-    r.add_argument("--mode", choices=["guided", "standard"], default="guided",
-                   help="guided: Algorithm 1; standard: p* = 0, same tests")
+    _train_options(
+        r,
+        pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)",
+        out="run folder: checkpoints, logs, TensorBoard events, config",
+    )
+    r.add_argument(
+        "--mode",
+        choices=["guided", "standard"],
+        default="guided",
+        help="guided: Algorithm 1; standard: p* = 0, same tests",
+    )
     r.add_argument("--seed", type=int, help="seed (overrides seed)")
     r.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(run=_train)
 
     w = sub.add_parser("sweep", help="a Ray Tune sweep of pifuzz train runs: modes x seeds")
-    _train_options(w, pool="pair pool D shared by all trials (default: as for pifuzz train)",
-                   out="sweep folder (shared storage on a cluster): one run folder per trial")
+    _train_options(
+        w,
+        pool="pair pool D shared by all trials (default: as for pifuzz train)",
+        out="sweep folder (shared storage on a cluster): one run folder per trial",
+    )
     w.add_argument("--modes", nargs="+", choices=["guided", "standard"], default=["guided", "standard"])
     w.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4], help="one trial per mode and seed")
     w.add_argument("--env-runners", type=int, help="env runners per trial (train.env_runners)")
@@ -354,13 +555,46 @@ def parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("summary", help="a table of training runs (and the paper's Fig. 1 and Fig. 2)")
     s.add_argument("runs", nargs="+", help="run folders (pifuzz train --out), or sweep folders holding them")
-    s.add_argument("--figure", help="write Fig. 1 (mean bugs per policy per expected-reward interval) and "
-                                    f"Fig. 2 (policies per interval) to this file (.{', .'.join(FIGURE_FORMATS)})")
+    s.add_argument(
+        "--figure",
+        help="write Fig. 1 (mean bugs per policy per expected-reward interval) and "
+        f"Fig. 2 (policies per interval) to this file (.{', .'.join(FIGURE_FORMATS)})",
+    )
     s.add_argument("--intervals", type=int, default=5, help="expected-reward intervals of the figures")
-    s.add_argument("--reward-range", type=float, nargs=2, metavar=("LOW", "HIGH"),
-                   help="the intervals span [LOW, HIGH] (default: all expected rewards); policies outside "
-                        "are left out, and counted")
+    s.add_argument(
+        "--reward-range",
+        type=float,
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        help="the intervals span [LOW, HIGH] (default: all expected rewards); policies outside "
+        "are left out, and counted",
+    )
     s.set_defaults(run=_summary)
+
+    y = sub.add_parser("replay", help="render the runs of a policy from s and from s' of one pair, side by side")
+    y.add_argument("--pool", required=True, help="a pool file, or a bug-multiset file (bugs.parquet: s' alone)")
+    y.add_argument("--pair", type=int, required=True, help="the pair id (in a bugs file: the pair C found it on)")
+    y.add_argument("--policy", required=True, help="an RLlib or pifuzz train checkpoint directory, or MODULE:FUNCTION")
+    y.add_argument("--run", dest="run_index", type=int, default=0, help="which of the oracle's N runs (its env seed)")
+    y.add_argument("--seed", type=int, help="the oracle's seed (default: the shipped config's, as pifuzz test uses)")
+    y.add_argument("--config", help="run config whose seed to use (default: the shipped config of the domain)")
+    y.add_argument("--every", type=int, default=1, help="keep every K-th frame (long episodes)")
+    y.add_argument("--fps", type=int, default=25, help="frames per second of the movie")
+    y.add_argument("--out", required=True, help="output .gif, or .mp4 (through imageio's ffmpeg)")
+    y.set_defaults(run=_replay)
+
+    c = sub.add_parser(
+        "score",
+        help="a policy's return and outcomes from ordinary resets (the oracle's expected reward, with the same seeds)",
+    )
+    c.add_argument("policy", help="a pifuzz train run folder (its newest checkpoint), a checkpoint, or MODULE:FUNCTION")
+    c.add_argument(
+        "--episodes", type=int, default=20, help="episodes (a test's oracle.reset_episodes gives its expected reward)"
+    )
+    c.add_argument("--seed", type=int, help="seeds the episodes (default: the run config's seed)")
+    c.add_argument("--config", help="run config naming the domain (default: the checkpoint's own config.yaml)")
+    c.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
+    c.set_defaults(run=_score)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
     info = pool.add_parser("info", help="print a pool's domain, pair count and schema version")

@@ -18,13 +18,13 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from pifuzz_rllib.atomic import atomic_path
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.results import read_log
-from pifuzz_rllib.training import (MODES, TEST_LOG, TRAIN_LOG, latest_checkpoint, read_state, read_train_log,
-                                   train_log_run)
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.io.atomic import atomic_path
+from pifuzz_rllib.io.results import read_log
+from pifuzz_rllib.io.runs import MODES, TEST_LOG, TRAIN_LOG, read_train_log, train_log_run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,13 +33,13 @@ class RunSummary:
 
     path: Path
     domain: str
-    mode: str  # from the train log's header (or, for older logs, the newest checkpoint; else "-")
+    mode: str  # from the train log's header
     seed: int
     iterations: int
     env_steps: int
     ordinary_return: float  # the p* window's mean after the last iteration
     bug_starts: int
-    bug_start_steps: int | None  # env steps in episodes from C; None for train logs that did not record them
+    bug_start_steps: int  # env steps in episodes from C
     c_unique: int
     c_total: int
     seconds: float
@@ -68,38 +68,31 @@ def summarise(folder: Path) -> RunSummary:
     if not rows:
         raise PifuzzError(f"{folder / TRAIN_LOG}: no iterations logged yet")
     tests = read_log(folder / TEST_LOG, domain)
-    mode, seed = train_log_run(folder / TRAIN_LOG) or _checkpoint_run(folder) or ("-", run.seed)
+    mode, seed = train_log_run(folder / TRAIN_LOG)
     last = rows[-1]
     return RunSummary(
-        path=folder, domain=domain.name, mode=mode, seed=seed, iterations=last["iteration"],
-        env_steps=last["env_steps"], ordinary_return=last["ordinary_return_mean"],
-        bug_starts=sum(r["bug_starts"] for r in rows), bug_start_steps=_total(r["bug_start_steps"] for r in rows),
-        c_unique=last["c_unique"], c_total=last["c_total"],
+        path=folder,
+        domain=domain.name,
+        mode=mode,
+        seed=seed,
+        iterations=last["iteration"],
+        env_steps=last["env_steps"],
+        ordinary_return=last["ordinary_return_mean"],
+        bug_starts=sum(r["bug_starts"] for r in rows),
+        bug_start_steps=sum(r["bug_start_steps"] for r in rows),
+        c_unique=last["c_unique"],
+        c_total=last["c_total"],
         seconds=sum(r["seconds"] for r in rows),
-        rewards=tuple(t.expected_reward for t in tests), bugs=tuple(t.bugs for t in tests),
+        rewards=tuple(t.expected_reward for t in tests),
+        bugs=tuple(t.bugs for t in tests),
     )
-
-
-def _total(values: Iterable[int | None]) -> int | None:
-    """The sum, or None if any value is unknown."""
-    values = list(values)
-    return None if any(v is None for v in values) else sum(values)
 
 
 def starts_cell(r: RunSummary) -> str:
     """Bug-state starts, and the share of the run's env steps sampled in those episodes where it is known."""
-    if r.bug_start_steps is None or r.env_steps == 0:
+    if r.env_steps == 0:
         return str(r.bug_starts)
     return f"{r.bug_starts} ({r.bug_start_steps / r.env_steps:.0%})"
-
-
-def _checkpoint_run(folder: Path) -> tuple[str, int] | None:
-    """(mode, seed) from the newest checkpoint: the train logs of older versions do not record them."""
-    ckpt = latest_checkpoint(folder)
-    if ckpt is None:
-        return None
-    state = read_state(ckpt)
-    return state["mode"], state["seed"]
 
 
 # -- the figures' data (pure) ----------------------------------------------------
@@ -155,22 +148,28 @@ def by_mode(runs: list[RunSummary]) -> dict[str, list[RunSummary]]:
 
 def markdown_table(runs: list[RunSummary]) -> str:
     """One row per run (the README's training table), then the mean ± sample SD over the runs of each mode."""
-    lines = ["| domain | mode | seed | iterations (env steps) | ordinary return | expected reward, last test "
-             "| bug-state starts (share of env steps) | C distinct / total | bugs per test (first → last) | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| domain | mode | seed | iterations (env steps) | ordinary return | expected reward, last test "
+        "| bug-state starts (share of env steps) | C distinct / total | bugs per test (first → last) | wall s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in runs:
         last = f"{r.rewards[-1]:.2f}" if r.rewards else "-"
-        lines.append(f"| {r.domain} | {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {r.ordinary_return:.2f} "
-                     f"| {last} | {starts_cell(r)} | {r.c_unique} / {r.c_total} | {', '.join(map(str, r.bugs))} "
-                     f"| {r.seconds:.0f} |")
+        lines.append(
+            f"| {r.domain} | {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {r.ordinary_return:.2f} "
+            f"| {last} | {starts_cell(r)} | {r.c_unique} / {r.c_total} | {', '.join(map(str, r.bugs))} "
+            f"| {r.seconds:.0f} |"
+        )
     lines.append("")
     lines.append("| mode | runs | ordinary return | expected reward, last test | bugs, last test | bugs per test |")
     lines.append("|---|---|---|---|---|---|")
     for mode, group in by_mode(runs).items():
         tested = [r for r in group if r.bugs]
-        lines.append(f"| {mode} | {len(group)} | {_mean_sd([r.ordinary_return for r in group])} "
-                     f"| {_mean_sd([r.rewards[-1] for r in tested])} | {_mean_sd([r.bugs[-1] for r in tested])} "
-                     f"| {_mean_sd([b for r in tested for b in r.bugs])} |")
+        lines.append(
+            f"| {mode} | {len(group)} | {_mean_sd([r.ordinary_return for r in group])} "
+            f"| {_mean_sd([r.rewards[-1] for r in tested])} | {_mean_sd([r.bugs[-1] for r in tested])} "
+            f"| {_mean_sd([b for r in tested for b in r.bugs])} |"
+        )
     return "\n".join(lines)
 
 
@@ -186,8 +185,9 @@ def has_rewards(runs: list[RunSummary]) -> bool:
     return len({r.domain for r in runs}) == 1 and any(math.isfinite(x) for r in runs for x in r.rewards)
 
 
-def figure_data(runs: list[RunSummary], intervals: int, span: tuple[float, float] | None = None
-                ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, int]]]:
+def figure_data(
+    runs: list[RunSummary], intervals: int, span: tuple[float, float] | None = None
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, int]]]:
     """The reward edges, and per mode (policies, mean bugs) per interval (Fig. 2 and Fig. 1) and the number
     of its policies outside the edges."""
     domains = {r.domain for r in runs}
@@ -213,27 +213,26 @@ def interval_table(runs: list[RunSummary], intervals: int, span: tuple[float, fl
     head = "| expected reward | " + " | ".join(f"{m}: policies | {m}: mean bugs" for m in data) + " |"
     lines = [head, "|---" * (1 + 2 * len(data)) + "|"]
     for j, label in enumerate(interval_labels(edges)):
-        cells = [f"{policies[j]} | {'-' if policies[j] == 0 else f'{mean_bugs[j]:.2f}'}"
-                 for policies, mean_bugs, _ in data.values()]
+        cells = [
+            f"{policies[j]} | {'-' if policies[j] == 0 else f'{mean_bugs[j]:.2f}'}"
+            for policies, mean_bugs, _ in data.values()
+        ]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     if any(left_out for *_, left_out in data.values()):
         lines.append("| outside, left out | " + " | ".join(f"{left_out} | -" for *_, left_out in data.values()) + " |")
     return "\n".join(lines)
 
 
-def plot_figures(runs: list[RunSummary], path: str | Path, intervals: int,
-                 span: tuple[float, float] | None = None) -> None:
+def plot_figures(
+    runs: list[RunSummary], path: str | Path, intervals: int, span: tuple[float, float] | None = None
+) -> None:
     """Fig. 1 (mean bugs per interval) above Fig. 2 (policies per interval), one bar per mode, to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     edges, data = figure_data(runs, intervals, span)
     groups = by_mode(runs)
     width = 0.8 / len(data)
-    fig, (bugs_ax, count_ax) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    fig = Figure(figsize=(7, 6))  # no pyplot: no global figure state, no GUI backend
+    bugs_ax, count_ax = fig.subplots(2, 1, sharex=True)
     for k, (mode, (policies, mean_bugs, left_out)) in enumerate(data.items()):
         x = np.arange(intervals) + (k - (len(data) - 1) / 2) * width
         runs_label = f"{len(groups[mode])} run{'s' if len(groups[mode]) > 1 else ''}"
@@ -247,4 +246,3 @@ def plot_figures(runs: list[RunSummary], path: str | Path, intervals: int,
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
-    plt.close(fig)

@@ -13,11 +13,23 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pifuzz_rllib.config import RunConfig
+from ray import tune
+
+from pifuzz_rllib.core.config import RunConfig
 from pifuzz_rllib.training import GuidedTraining
 
-REPORTED = ("iteration", "env_steps", "episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts",
-            "bug_start_steps", "c_unique", "c_total", "tests_in_flight")
+REPORTED = (
+    "iteration",
+    "env_steps",
+    "episode_return_mean",
+    "ordinary_return_mean",
+    "p_star",
+    "bug_starts",
+    "bug_start_steps",
+    "c_unique",
+    "c_total",
+    "tests_in_flight",
+)
 
 
 def trial_dir(out: Path, mode: str, seed: int) -> Path:
@@ -32,13 +44,12 @@ def trial_resources(run: RunConfig, workers: int) -> list[dict[str, float]]:
 
 def sweep(run: RunConfig, modes: list[str], seeds: list[int], pool: Path, out: Path, workers: int = 1):
     """Run every (mode, seed) trial with Tune; returns the ``ResultGrid``."""
-    from ray import tune
-
     out = out.resolve()
 
     def trial(params: dict[str, Any]) -> None:
-        config = run.model_copy(update={"seed": params["seed"],
-                                        "oracle": run.oracle.model_copy(update={"workers": workers})})
+        config = run.model_copy(
+            update={"seed": params["seed"], "oracle": run.oracle.model_copy(update={"workers": workers})}
+        )
         training = GuidedTraining(config, params["mode"], trial_dir(out, params["mode"], params["seed"]), pool)
         try:
             training.train(lambda row, _: tune.report({k: row[k] for k in REPORTED}))

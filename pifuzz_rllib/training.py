@@ -34,8 +34,6 @@ a test record, and when checkpoints are written does not change the run.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import itertools
 import math
 import os
 import shutil
@@ -47,140 +45,44 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import ray
+from tensorboardX import SummaryWriter
 
-from pifuzz_rllib import guided
-from pifuzz_rllib.atomic import write_text
-from pifuzz_rllib.config import RunConfig, load_config, to_yaml
-from pifuzz_rllib.domains.base import Domain
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.files import check_domain, header, read_header, read_parquet, write_parquet
-from pifuzz_rllib.multiset import BugMultiset, get_or_create_bug_store
-from pifuzz_rllib.oracle_workers import Oracle, PendingTest
-from pifuzz_rllib.pool import Pool, read_pool
-from pifuzz_rllib.pstar import p_star
-from pifuzz_rllib.replay import restore_replay, save_replay
-from pifuzz_rllib.results import TestRecord, read_log, write_log
-from pifuzz_rllib.rllib_policy import (ALGORITHM_IN_RUN_CHECKPOINT, POLICY_IN_RUN_CHECKPOINT, SNAPSHOT_SCHEMA,
-                                       PolicySnapshot, snapshot_from_algorithm, snapshot_from_table, snapshot_table,
-                                       snapshot_template)
-
-MODES = ("guided", "standard")
-TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, POLICY_KIND, SCHEMA_VERSION = (
-    "train-log", "run-state", "in-flight-test", "policy", 1)
-TRAIN_LOG_VERSION = 2  # 2 added bug_start_steps; version 1 logs are read with it null (not recorded)
-TRAIN_LOG_READABLE = (1, TRAIN_LOG_VERSION)
-TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
-IN_FLIGHT, CONFIG = "in-flight", "config.yaml"  # checkpoints only; the run's resolved config (also in the run folder)
-
-TRAIN_SCHEMA = pa.schema(
-    [
-        ("iteration", pa.int64()),
-        ("env_steps", pa.int64()),  # training env steps so far
-        ("episode_return_mean", pa.float64()),  # RLlib's smoothed mean over all starts (NaN before the first episode)
-        ("ordinary_return_mean", pa.float64()),  # mean of the window: ordinary starts only (NaN if none yet)
-        ("returns", pa.list_(pa.float64())),  # ordinary-start returns finished in this iteration
-        ("window", pa.list_(pa.float64())),  # the last k ordinary returns: p* is computed from these
-        ("p_star", pa.float64()),  # broadcast after this iteration (0 in standard mode)
-        ("bug_starts", pa.int64()),  # episodes of this iteration that started at a state of C
-        ("bug_start_steps", pa.int64()),  # env steps of this iteration sampled in those episodes
-        ("c_unique", pa.int64()),
-        ("c_total", pa.int64()),
-        ("test_submitted", pa.int64()),  # the test started after this iteration, or -1
-        ("tests_collected", pa.list_(pa.int64())),  # tests whose result came back after this iteration
-        ("tests_in_flight", pa.int64()),
-        ("seconds", pa.float64()),  # wall time of the iteration, testing bookkeeping included
-        ("test_wait_seconds", pa.float64()),  # of which collecting tests (waiting for the oracle, if it is behind)
-    ]
+from pifuzz_rllib.core.config import RunConfig, to_yaml
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import Pool
+from pifuzz_rllib.core.pstar import p_star
+from pifuzz_rllib.distributed.bug_store import get_or_create_bug_store
+from pifuzz_rllib.distributed.oracle_workers import Oracle, PendingTest
+from pifuzz_rllib.io.atomic import write_text
+from pifuzz_rllib.io.bugs import bugs_table, read_bugs
+from pifuzz_rllib.io.files import write_parquet
+from pifuzz_rllib.io.pool import read_pool
+from pifuzz_rllib.io.results import TestRecord, read_log, write_log
+from pifuzz_rllib.io.runs import (
+    ALGORITHM_IN_CHECKPOINT,
+    BUGS,
+    CONFIG,
+    IN_FLIGHT,
+    IN_FLIGHT_KIND,
+    MODES,
+    POLICY_IN_CHECKPOINT,
+    POLICY_KIND,
+    TEST_LOG,
+    TRAIN_LOG,
+    file_digest,
+    in_flight_path,
+    in_flight_tests,
+    latest_checkpoint,
+    read_state,
+    read_train_log,
+    write_state,
+    write_tensors,
+    write_train_log,
 )
-
-STATE_SCHEMA = pa.schema(  # the iteration, the p* window and the test count are the logs' last rows
-    [
-        ("mode", pa.string()),
-        ("seed", pa.int64()),
-        ("pool", pa.string()),
-        ("pool_sha256", pa.string()),
-    ]
-)
-
-
-def file_digest(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def env_name(domain: Domain) -> str:
-    return f"pifuzz-{domain.name}"
-
-
-def register_training_env(domain: Domain, seed: int) -> str:
-    """Register the domain's training env (with a ``BugStartWrapper``) with RLlib; returns its name."""
-    from ray.tune.registry import register_env
-
-    made = itertools.count()  # numbers the sub-envs a runner process makes, in order
-
-    def creator(ctx) -> guided.BugStartWrapper:
-        return guided.make_training_env(domain, seed, getattr(ctx, "worker_index", 0), next(made))
-
-    register_env(env_name(domain), creator)
-    return env_name(domain)
-
-
-def mean_std_filter(env=None, spaces=None, device=None):
-    """RLlib's running mean/std observation filter, as an env-to-module connector (``train.mean_std_filter``)."""
-    from ray.rllib.connectors.env_to_module import MeanStdFilter
-
-    return MeanStdFilter()
-
-
-def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
-    """The RLlib AlgorithmConfig of ``run.train``: explicit resources, our callbacks, the run's seed.
-
-    ``callbacks``: a subclass of ``GuidedAlgorithmCallbacks`` to use instead of it.
-    """
-    from ray.rllib.algorithms.dqn import DQNConfig
-    from ray.rllib.algorithms.ppo import PPOConfig
-
-    t = run.train
-    config = (PPOConfig() if t.algorithm == "PPO" else DQNConfig()).environment(env)
-    # Explicit runners: PPO's default of 2 runners (3 CPUs) stays pending on a 2-CPU machine.
-    # No sample timeout: at RLlib's 60 s a slow env on a loaded machine (intersection, highway) has
-    # its batch dropped, so the iteration trains on fewer steps and the run no longer follows its seed.
-    config = config.env_runners(num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner,
-                                sample_timeout_s=None)
-    if t.mean_std_filter:
-        config = config.env_runners(env_to_module_connector=mean_std_filter)
-    config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)
-    if t.ego_attention is not None:
-        from ray.rllib.core.rl_module.rl_module import RLModuleSpec
-
-        from pifuzz_rllib.attention import MODULES
-
-        config = config.rl_module(rl_module_spec=RLModuleSpec(module_class=MODULES[t.algorithm]))
-    model = dict(t.model) | ({"ego_attention": t.ego_attention.model_dump()} if t.ego_attention else {})
-    try:
-        config = config.training(**t.hyperparameters).rl_module(model_config=model)
-    except (TypeError, ValueError) as e:
-        raise PifuzzError(f"train.hyperparameters / train.model: {' '.join(str(e).split())}") from None
-    return config
-
-
-class GuidedAlgorithmCallbacks(guided.GuidedCallbacks):
-    """``GuidedCallbacks`` plus the driver side: the replay buffer follows the seed; recreated runners get
-    the last broadcast again."""
-
-    def on_algorithm_init(self, *, algorithm, **kwargs):
-        # RLlib's episode replay buffers (DQN) sample from np.random.default_rng(None), i.e. OS entropy.
-        buffer = getattr(algorithm, "local_replay_buffer", None)
-        if buffer is not None and hasattr(buffer, "rng"):
-            buffer.rng = np.random.default_rng(algorithm.config.seed)
-
-    def on_env_runners_recreated(self, *, algorithm, env_runner_group, env_runner_indices, is_evaluation, **kwargs):
-        last = getattr(algorithm, "_pifuzz_broadcast", None)
-        if last is not None and not is_evaluation:
-            guided.broadcast_starts(algorithm, *last, remote_ids=list(env_runner_indices))
+from pifuzz_rllib.rllib import callbacks as guided
+from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_env
+from pifuzz_rllib.rllib.policy import PolicySnapshot, snapshot_arrays, snapshot_from_algorithm, snapshot_from_arrays
+from pifuzz_rllib.rllib.replay import restore_replay, save_replay
 
 
 def _metric(result: dict, key: str, default: float) -> float:
@@ -201,8 +103,15 @@ class InFlight:
 class GuidedTraining:
     """One run of Algorithm 1 (``mode="guided"``) or of ordinary training with the same tests (``"standard"``)."""
 
-    def __init__(self, run: RunConfig, mode: str, out: str | Path, pool_path: str | Path | None,
-                 resume: bool = False, callbacks: type | None = None):
+    def __init__(
+        self,
+        run: RunConfig,
+        mode: str,
+        out: str | Path,
+        pool_path: str | Path | None,
+        resume: bool = False,
+        callbacks: type | None = None,
+    ):
         """``pool_path``: D (None when resuming: the checkpoint names it); ``callbacks``: see ``algorithm_config``."""
         if mode not in MODES:
             raise PifuzzError(f"mode must be one of {MODES}, got {mode!r}")
@@ -237,11 +146,10 @@ class GuidedTraining:
         algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
         self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
-        self.oracle = Oracle(self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus,
-                             resources=run.oracle.resources)
+        self.oracle = Oracle(
+            self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus, resources=run.oracle.resources
+        )
         self.settings = run.oracle.settings(run.seed)
-        from tensorboardX import SummaryWriter
-
         self.tb = SummaryWriter(str(self.out / "tb"))
         if ckpt is not None:
             try:
@@ -273,13 +181,21 @@ class GuidedTraining:
         unique, total = ray.get(self.store.counts.remote())
         p = self._broadcast(unique)
         row = {
-            "iteration": self.iteration, "env_steps": self.env_steps,
+            "iteration": self.iteration,
+            "env_steps": self.env_steps,
             "episode_return_mean": _metric(result, "episode_return_mean", math.nan),
             "ordinary_return_mean": float(np.mean(self.window)) if self.window else math.nan,
-            "returns": returns, "window": list(self.window), "p_star": p, "bug_starts": bug_starts,
-            "bug_start_steps": bug_start_steps, "c_unique": unique, "c_total": total, "test_submitted": submitted,
+            "returns": returns,
+            "window": list(self.window),
+            "p_star": p,
+            "bug_starts": bug_starts,
+            "bug_start_steps": bug_start_steps,
+            "c_unique": unique,
+            "c_total": total,
+            "test_submitted": submitted,
             "tests_collected": collected,
-            "tests_in_flight": len(self.in_flight), "seconds": time.perf_counter() - start,
+            "tests_in_flight": len(self.in_flight),
+            "seconds": time.perf_counter() - start,
             "test_wait_seconds": waited,
         }
         self.train_rows.append(row)
@@ -287,8 +203,15 @@ class GuidedTraining:
             self._save(self.out)
         else:
             self._write_train_log(self.out)
-        for key in ("episode_return_mean", "ordinary_return_mean", "p_star", "bug_starts", "bug_start_steps",
-                    "c_unique", "c_total"):
+        for key in (
+            "episode_return_mean",
+            "ordinary_return_mean",
+            "p_star",
+            "bug_starts",
+            "bug_start_steps",
+            "c_unique",
+            "c_total",
+        ):
             self.tb.add_scalar(f"pifuzz/{key}", row[key], self.iteration)
         if checkpoint_due:
             self.checkpoint()
@@ -318,8 +241,9 @@ class GuidedTraining:
         return test
 
     def _start(self, test: int, iteration: int, env_steps: int, policy: PolicySnapshot) -> None:
-        pending = self.oracle.submit(policy, self.settings, self.run.oracle.reset_episodes,
-                                     name=f"iteration {iteration}")
+        pending = self.oracle.submit(
+            policy, self.settings, self.run.oracle.reset_episodes, name=f"iteration {iteration}"
+        )
         self.in_flight.append(InFlight(test, iteration, env_steps, pending, policy))
 
     def _collect(self, started_by: int) -> list[int]:
@@ -356,16 +280,32 @@ class GuidedTraining:
         tmp = final.with_name(f".{final.name}.tmp")
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
-        self.algo.save_to_path(str((tmp / ALGORITHM_IN_RUN_CHECKPOINT).resolve()))
+        self.algo.save_to_path(str((tmp / ALGORITHM_IN_CHECKPOINT).resolve()))
         save_replay(self.algo, tmp, self.domain)  # DQN: RLlib's checkpoint leaves the replay buffer out
         write_text(tmp / CONFIG, to_yaml(self.run))  # with the policy's rows: the policy, readable without pickle
-        write_snapshot(tmp / POLICY_IN_RUN_CHECKPOINT, snapshot_from_algorithm(self.algo), POLICY_KIND, self.domain)
+        write_tensors(
+            tmp / POLICY_IN_CHECKPOINT, snapshot_arrays(snapshot_from_algorithm(self.algo)), POLICY_KIND, self.domain
+        )
         self._save(tmp)
+        if self.in_flight:
+            (tmp / IN_FLIGHT).mkdir()
         for job in self.in_flight:
-            write_in_flight(tmp, job, self.domain)
-        state = {"mode": self.mode, "seed": self.run.seed, "pool": str(self.pool_path.resolve()),
-                 "pool_sha256": self.pool_sha256}
-        write_table(tmp / "state.parquet", [state], STATE_SCHEMA, STATE_KIND, self.domain)
+            write_tensors(
+                in_flight_path(tmp, job.test),
+                snapshot_arrays(job.policy),
+                IN_FLIGHT_KIND,
+                self.domain,
+                test=str(job.test),
+                iteration=str(job.iteration),
+                env_steps=str(job.env_steps),
+            )
+        state = {
+            "mode": self.mode,
+            "seed": self.run.seed,
+            "pool": str(self.pool_path.resolve()),
+            "pool_sha256": self.pool_sha256,
+        }
+        write_state(tmp, state, self.domain)
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)
@@ -373,8 +313,10 @@ class GuidedTraining:
 
     def _check_resumable(self, state: dict[str, Any], pool_path) -> None:
         if state["mode"] != self.mode or state["seed"] != self.run.seed:
-            raise PifuzzError(f"{self.out}: the checkpoint is of a {state['mode']} run with seed {state['seed']}, "
-                              f"not {self.mode} with seed {self.run.seed}")
+            raise PifuzzError(
+                f"{self.out}: the checkpoint is of a {state['mode']} run with seed {state['seed']}, "
+                f"not {self.mode} with seed {self.run.seed}"
+            )
         if pool_path is not None and Path(pool_path).resolve() != Path(state["pool"]):
             raise PifuzzError(f"{self.out}: the checkpoint was trained on the pool {state['pool']}, not {pool_path}")
 
@@ -390,9 +332,9 @@ class GuidedTraining:
         write_train_log(folder / TRAIN_LOG, self.train_rows, self.domain, mode=self.mode, seed=str(self.run.seed))
 
     def _restore(self, ckpt: Path) -> None:
-        self.algo.restore_from_path(str((ckpt / ALGORITHM_IN_RUN_CHECKPOINT).resolve()))
+        self.algo.restore_from_path(str((ckpt / ALGORITHM_IN_CHECKPOINT).resolve()))
         restore_replay(self.algo, ckpt, self.domain)
-        c = BugMultiset.load(ckpt / BUGS, self.domain).to_table()
+        c = bugs_table(read_bugs(ckpt / BUGS, self.domain))
         ray.get(self.store.replace.remote(c))
         self.records = read_log(ckpt / TEST_LOG, self.domain)
         self.train_rows = read_train_log(ckpt / TRAIN_LOG, self.domain)
@@ -400,7 +342,8 @@ class GuidedTraining:
         self.iteration, self.env_steps = last["iteration"], last["env_steps"]
         self.window.extend(last["window"])
         like = snapshot_from_algorithm(self.algo)  # the restored module: the saved weights must fit it
-        for test, iteration, env_steps, policy in read_in_flight(ckpt, like, self.domain):
+        for test, iteration, env_steps, arrays, path in in_flight_tests(ckpt, self.domain):
+            policy = snapshot_from_arrays(like, arrays, str(path))
             if test != len(self.records) + len(self.in_flight):
                 raise PifuzzError(f"{ckpt}: its test in flight {test} does not follow its test log")
             self._start(test, iteration, env_steps, policy)  # the same policy and settings: the same result
@@ -413,90 +356,3 @@ class GuidedTraining:
         self.algo.stop()
         self.oracle.shutdown()
         ray.kill(self.store)
-
-
-# -- files ---------------------------------------------------------------------
-
-
-def write_table(path: Path, rows: list[dict], schema: pa.Schema, kind: str, domain: Domain,
-                version: int = SCHEMA_VERSION, **extra: str) -> None:
-    meta = header(kind, version, domain, **extra)
-    write_parquet(path, pa.Table.from_pylist(rows, schema=schema.with_metadata(meta)))
-
-
-TRAIN_SCHEMA_V1 = pa.schema([f for f in TRAIN_SCHEMA if f.name != "bug_start_steps"])
-
-
-def write_train_log(path: Path, rows: list[dict], domain: Domain, **extra: str) -> None:
-    write_table(path, rows, TRAIN_SCHEMA, TRAIN_KIND, domain, version=TRAIN_LOG_VERSION, **extra)
-
-
-def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
-    """The rows of a run's ``train-log.parquet`` (of either version; a version-1 log's bug_start_steps are None)."""
-    path = Path(path)
-    meta = read_header(path, TRAIN_KIND, TRAIN_LOG_READABLE)
-    check_domain(path, meta, domain)
-    if meta["schema_version"] == str(TRAIN_LOG_VERSION):
-        return read_parquet(path, TRAIN_SCHEMA).to_pylist()
-    return [{**r, "bug_start_steps": None} for r in read_parquet(path, TRAIN_SCHEMA_V1).to_pylist()]
-
-
-def train_log_run(path: str | Path) -> tuple[str, int] | None:
-    """(mode, seed) from a train log's header; None for a log written before the header held them."""
-    meta = read_header(Path(path), TRAIN_KIND, TRAIN_LOG_READABLE)
-    return (meta["mode"], int(meta["seed"])) if "mode" in meta and "seed" in meta else None
-
-
-def write_snapshot(path: Path, policy: PolicySnapshot, kind: str, domain: Domain, **extra: str) -> None:
-    meta = header(kind, SCHEMA_VERSION, domain, **extra)
-    write_parquet(path, snapshot_table(policy).replace_schema_metadata(meta))
-
-
-def policy_template(run: RunConfig, domain: Domain) -> PolicySnapshot:
-    """The policy that ``run``'s env runners build (``domain`` is ``run``'s), with fresh weights: what its
-    saved policies must fit."""
-    env = domain.make_env()
-    return snapshot_template(algorithm_config(run, env_name(domain)), env.observation_space, env.action_space)
-
-
-def read_run_policy(ckpt: Path) -> PolicySnapshot:
-    """The policy of a checkpoint, from its typed rows and the run's config (nothing is unpickled)."""
-    run = load_config(ckpt / CONFIG)
-    domain, path = run.domain.build(), ckpt / POLICY_IN_RUN_CHECKPOINT
-    check_domain(path, read_header(path, POLICY_KIND, SCHEMA_VERSION), domain)
-    return snapshot_from_table(policy_template(run, domain), read_parquet(path, SNAPSHOT_SCHEMA), str(path))
-
-
-def write_in_flight(ckpt: Path, job: InFlight, domain: Domain) -> None:
-    (ckpt / IN_FLIGHT).mkdir(exist_ok=True)
-    write_snapshot(ckpt / IN_FLIGHT / f"test_{job.test:06d}.parquet", job.policy, IN_FLIGHT_KIND, domain,
-                   test=str(job.test), iteration=str(job.iteration), env_steps=str(job.env_steps))
-
-
-def read_in_flight(ckpt: Path, like: PolicySnapshot, domain: Domain) -> list[tuple[int, int, int, PolicySnapshot]]:
-    """(test, iteration, env steps, policy) of each test a checkpoint had in flight, in test order."""
-    found = []
-    for path in sorted((ckpt / IN_FLIGHT).glob("test_*.parquet")):
-        meta = read_header(path, IN_FLIGHT_KIND, SCHEMA_VERSION)
-        check_domain(path, meta, domain)
-        try:
-            numbers = [int(meta[k]) for k in ("test", "iteration", "env_steps")]
-        except (KeyError, ValueError):
-            raise PifuzzError(f"{path}: the header lacks the test's number, iteration or env steps") from None
-        found.append((*numbers, snapshot_from_table(like, read_parquet(path, SNAPSHOT_SCHEMA), str(path))))
-    return found
-
-
-def latest_checkpoint(out: Path) -> Path | None:
-    """The newest complete checkpoint of the run folder ``out`` (partial ones are dot-named)."""
-    found = sorted((out / "checkpoints").glob("iteration_*"))
-    return found[-1] if found else None
-
-
-def read_state(ckpt: Path) -> dict[str, Any]:
-    path = ckpt / "state.parquet"
-    read_header(path, STATE_KIND, SCHEMA_VERSION)
-    rows = read_parquet(path, STATE_SCHEMA).to_pylist()
-    if len(rows) != 1:
-        raise PifuzzError(f"{path}: a run state holds one row, found {len(rows)}")
-    return rows[0]

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pifuzz_rllib.guided import BUG_START
-from pifuzz_rllib.multiset import canonical, state_key
-from pifuzz_rllib.training import GuidedAlgorithmCallbacks
+from pifuzz_rllib.core.multiset import canonical, state_key
+from pifuzz_rllib.rllib.callbacks import BUG_START, GuidedAlgorithmCallbacks
 
 
 class StartChecks(GuidedAlgorithmCallbacks):
@@ -36,14 +35,14 @@ class StartChecks(GuidedAlgorithmCallbacks):
 
 def bug_steps_seen(algo) -> int:
     """Env steps taken in episodes from C so far, over all runners, as counted by ``on_episode_step``."""
-    return sum(algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_bug_steps_seen", 0),
-                                                        local_env_runner=True))
+    return sum(
+        algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_bug_steps_seen", 0), local_env_runner=True)
+    )
 
 
 def ordinary_starts(algo) -> list[dict[int, list[bytes]]]:
     """Per runner: the first observation of every ordinary-start episode so far, per sub-env, in order."""
-    return algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_ordinary_starts", {}),
-                                                    local_env_runner=True)
+    return algo.env_runner_group.foreach_env_runner(lambda r: getattr(r, "_ordinary_starts", {}), local_env_runner=True)
 
 
 def start_checks(algo) -> list[tuple[str, bool]]:

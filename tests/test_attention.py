@@ -13,10 +13,10 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
-from pifuzz_rllib.attention import EgoAttentionDQNModule, EgoAttentionPPOModule
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.rllib_policy import build_policy, load_checkpoint, snapshot_from_algorithm
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.rllib.attention import EgoAttentionDQNModule, EgoAttentionPPOModule
+from pifuzz_rllib.rllib.policy import build_policy, load_checkpoint, snapshot_from_algorithm
 
 VEHICLES, FEATURES = 5, 5  # highway's Kinematics observation: 5 rows of presence, x, y, vx, vy
 
@@ -30,15 +30,21 @@ def _module(vf_share_layers: bool = False, inference_only: bool = False, dqn: bo
     else:
         defaults, catalog = dataclasses.asdict(DefaultModelConfig()), {}
     model_config = defaults | {
-        "fcnet_hiddens": [32, 32], "vf_share_layers": vf_share_layers,
+        "fcnet_hiddens": [32, 32],
+        "vf_share_layers": vf_share_layers,
         "ego_attention": {"features": FEATURES, "embed": 16, "heads": 2},
     }
     space = gym.spaces.Box(-1, 1, (VEHICLES * FEATURES,), np.float32)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(0)
-        return RLModuleSpec(module_class=EgoAttentionDQNModule if dqn else EgoAttentionPPOModule,
-                            observation_space=space, action_space=gym.spaces.Discrete(5),
-                            model_config=model_config, inference_only=inference_only, **catalog).build()
+        return RLModuleSpec(
+            module_class=EgoAttentionDQNModule if dqn else EgoAttentionPPOModule,
+            observation_space=space,
+            action_space=gym.spaces.Discrete(5),
+            model_config=model_config,
+            inference_only=inference_only,
+            **catalog,
+        ).build()
 
 
 def _scenes(n: int = 8, present: int = VEHICLES) -> np.ndarray:
@@ -94,19 +100,28 @@ def test_ego_attention_needs_heads_that_divide_embed():
 
 ALGORITHMS = {
     "PPO": {"train_batch_size_per_learner": 32, "minibatch_size": 16, "num_epochs": 1},
-    "DQN": {"train_batch_size_per_learner": 16, "num_steps_sampled_before_learning_starts": 16,
-            "target_network_update_freq": 8},
+    "DQN": {
+        "train_batch_size_per_learner": 16,
+        "num_steps_sampled_before_learning_starts": 16,
+        "target_network_update_freq": 8,
+    },
 }
 
 
 @pytest.mark.parametrize("algorithm", sorted(ALGORITHMS))
 def test_a_run_with_ego_attention_trains_and_the_oracle_acts_as_its_module(ray_session, tmp_path, algorithm):
-    from pifuzz_rllib.training import algorithm_config, register_training_env
+    from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_env
 
-    run = load_config("configs/highway.yaml", **{
-        "train.algorithm": algorithm, "train.ego_attention": {"features": FEATURES},
-        "train.env_runners": 0, "train.envs_per_env_runner": 1, "train.hyperparameters": ALGORITHMS[algorithm],
-    })
+    run = load_config(
+        "configs/highway.yaml",
+        **{
+            "train.algorithm": algorithm,
+            "train.ego_attention": {"features": FEATURES},
+            "train.env_runners": 0,
+            "train.envs_per_env_runner": 1,
+            "train.hyperparameters": ALGORITHMS[algorithm],
+        },
+    )
     domain = run.domain.build()
     config = algorithm_config(run, register_training_env(domain, run.seed))
     algo = config.reporting(min_sample_timesteps_per_iteration=32).build_algo()  # DQN's default: 1000 steps

@@ -10,7 +10,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pifuzz_rllib import domains
+from pifuzz_rllib.core import domains
 
 NAMES = ["goto-object", "dynamic-obstacles", "lunar-lander", "bipedal", "intersection", "highway"]
 REPLAY = 50
@@ -206,7 +206,7 @@ def test_goto_object_target_mask_marks_the_target_cell_of_the_view_only():
 
 
 def test_goto_object_navigation_actions_are_minigrids_left_right_forward_done():
-    from pifuzz_rllib.domains.goto_object import NAVIGATION
+    from pifuzz_rllib.core.domains.goto_object import NAVIGATION
 
     nav = domains.get("goto-object", navigation_only=True).make_env()
     full = domains.get("goto-object").make_env()

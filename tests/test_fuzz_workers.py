@@ -7,13 +7,13 @@ from pathlib import Path
 import pyarrow as pa
 import pytest
 
-from pifuzz_rllib import domains
 from pifuzz_rllib.cli import main
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzz_workers import fuzz_on_workers, shard_seeds, shard_sizes
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.pool import read_pool, to_table
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers, shard_seeds, shard_sizes
+from pifuzz_rllib.io.pool import read_pool, to_table
 
 SETTINGS = FuzzConfig(pairs=21, ct=1.0, fmb=10)
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -61,8 +61,18 @@ def test_a_shard_error_reaches_the_user_as_one_line(ray_session, goto):
 
 def test_the_cli_fuzzes_on_ray_workers(ray_session, tmp_path):
     out = tmp_path / "pool.parquet"
-    args = ["fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--pairs", "9", "--workers", "2",
-            "--out", str(out), "--quiet"]
+    args = [
+        "fuzz",
+        "--config",
+        str(CONFIGS / "goto-object.yaml"),
+        "--pairs",
+        "9",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(args) == 0
     pool = read_pool(out)
     assert len(pool) == 9 and pool.fuzz["workers"] == 2

@@ -11,13 +11,13 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-
 import toy
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains import lunar_lander as lunar
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.fuzzer import fuzz, novelty
-from pifuzz_rllib.pool import to_table
+
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.domains import lunar_lander as lunar
+from pifuzz_rllib.core.fuzzer import fuzz, novelty
+from pifuzz_rllib.io.pool import to_table
 
 SMALL = FuzzConfig(pairs=40, ct=1.0, fmb=10)
 
@@ -123,7 +123,7 @@ def test_the_lunar_guard_keeps_only_landers_at_least_h_over_6_above_the_pad():
 
 
 def test_a_guard_on_a_domain_without_one_is_refused():
-    from pifuzz_rllib.config import load_config
+    from pifuzz_rllib.core.config import load_config
 
     with pytest.raises(domains.PifuzzError, match="fuzz.guard: domain 'goto-object' has no π-fuzz guard"):
         load_config(Path(__file__).resolve().parent.parent / "configs" / "goto-object.yaml", **{"fuzz.guard": True})
@@ -147,8 +147,21 @@ def test_the_same_seed_gives_an_identical_pool_in_another_process(tmp_path):
     config = Path(__file__).resolve().parent.parent / "configs" / "intersection.yaml"
     for run in ("a", "b"):
         subprocess.run(
-            [sys.executable, "-m", "pifuzz_rllib.cli", "fuzz", "--config", str(config), "--pairs", "4",
-             "--out", str(tmp_path / f"{run}.parquet"), "--quiet"],
-            check=True, capture_output=True, env={**os.environ, "PYTHONHASHSEED": {"a": "1", "b": "2"}[run]},
+            [
+                sys.executable,
+                "-m",
+                "pifuzz_rllib.cli",
+                "fuzz",
+                "--config",
+                str(config),
+                "--pairs",
+                "4",
+                "--out",
+                str(tmp_path / f"{run}.parquet"),
+                "--quiet",
+            ],
+            check=True,
+            capture_output=True,
+            env={**os.environ, "PYTHONHASHSEED": {"a": "1", "b": "2"}[run]},
         )
     assert pq.read_table(tmp_path / "a.parquet").equals(pq.read_table(tmp_path / "b.parquet"))

@@ -11,26 +11,36 @@ import time
 import numpy as np
 import pytest
 import ray
-
 import start_checks
-from pifuzz_rllib import guided
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.multiset import BugMultiset, canonical, state_key
-from pifuzz_rllib.pool import write_pool
-from pifuzz_rllib.pstar import p_star
-from pifuzz_rllib.results import read_log
-from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
-from pifuzz_rllib.training import (GuidedTraining, algorithm_config, latest_checkpoint, read_train_log,
-                                   register_training_env)
+
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.core.multiset import canonical, state_key
+from pifuzz_rllib.core.pstar import p_star
+from pifuzz_rllib.io.bugs import bugs_from_table, bugs_table, read_bugs
+from pifuzz_rllib.io.pool import write_pool
+from pifuzz_rllib.io.results import read_log
+from pifuzz_rllib.io.runs import latest_checkpoint, read_train_log
+from pifuzz_rllib.rllib import callbacks as guided
+from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_env
+from pifuzz_rllib.rllib.policy import snapshot_from_algorithm
+from pifuzz_rllib.training import GuidedTraining
 
 CONFIG = "configs/dynamic-obstacles.yaml"
 SMALL = {  # a few seconds per iteration on 2 CPUs
-    "train.iterations": 4, "train.test_frequency": 0.5, "train.checkpoint_every": 2, "train.alpha": 1.0,
-    "train.envs_per_env_runner": 2, "train.hyperparameters.train_batch_size_per_learner": 256,
-    "train.hyperparameters.minibatch_size": 64, "train.hyperparameters.num_epochs": 1,
-    "oracle.runs": 2, "oracle.reset_episodes": 2, "oracle.workers": 1, "fuzz.pairs": 30,
+    "train.iterations": 4,
+    "train.test_frequency": 0.5,
+    "train.checkpoint_every": 2,
+    "train.alpha": 1.0,
+    "train.envs_per_env_runner": 2,
+    "train.hyperparameters.train_batch_size_per_learner": 256,
+    "train.hyperparameters.minibatch_size": 64,
+    "train.hyperparameters.num_epochs": 1,
+    "oracle.runs": 2,
+    "oracle.reset_episodes": 2,
+    "oracle.workers": 1,
+    "fuzz.pairs": 30,
 }
 
 
@@ -45,8 +55,9 @@ def pool_path(tmp_path_factory, ray_session):
 
 def training(tmp_path, pool_path, mode, resume=False, **overrides):
     config = load_config(CONFIG, **{**SMALL, **overrides})
-    return GuidedTraining(config, mode, tmp_path / "run", None if resume else pool_path, resume=resume,
-                          callbacks=start_checks.StartChecks)
+    return GuidedTraining(
+        config, mode, tmp_path / "run", None if resume else pool_path, resume=resume, callbacks=start_checks.StartChecks
+    )
 
 
 def prefill(run, n=10):
@@ -112,11 +123,13 @@ def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path)
     assert any(r["p_star"] > 0 for r in rows)
 
 
-@pytest.mark.parametrize("normalisation, expected, verdict", [("paper", 0.0, "return_solved"),
-                                                              ("max_abs", 0.375, "outcome")])
+@pytest.mark.parametrize(
+    "normalisation, expected, verdict", [("paper", 0.0, "return_solved"), ("max_abs", 0.375, "outcome")]
+)
 def test_p_star_and_the_verdict_that_feeds_c_follow_the_config(tmp_path, pool_path, normalisation, expected, verdict):
-    run = training(tmp_path, pool_path, "guided", **{"train.pstar_normalisation": normalisation,
-                                                     "oracle.verdict": verdict})
+    run = training(
+        tmp_path, pool_path, "guided", **{"train.pstar_normalisation": normalisation, "oracle.verdict": verdict}
+    )
     try:
         run.window.extend([-100.0, -200.0, -50.0])  # by hand (test_pstar): Δ = 2.5 (paper), 0.625 (max_abs)
         assert run.p_star() == pytest.approx(expected)
@@ -149,7 +162,7 @@ def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_pat
         prefill(run)
         run.iterate()
         run.iterate()  # p* > 0 and a batch of C's states are now on the runner
-        (pid, sizes), = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
+        ((pid, sizes),) = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
         assert sizes == [run.t.starts_batch] * 2
         os.kill(pid, signal.SIGKILL)
         # RLlib notices the dead runner in train() and restarts the actor; on a loaded machine the restart
@@ -162,7 +175,7 @@ def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_pat
                 break
     finally:
         run.stop()
-    (new_pid, sizes), = now
+    ((new_pid, sizes),) = now
     assert new_pid != pid and sizes == [run.t.starts_batch] * 2  # re-sent by on_env_runners_recreated
 
 
@@ -183,10 +196,15 @@ def test_the_seed_decides_the_run_whenever_checkpoints_are_written(tmp_path, poo
 
 def test_the_seed_decides_a_dqn_run_replay_sampling_included(ray_session):
     """goto-object's DQN, as its config sets it (uniform episode replay), in small batches on the learner."""
-    run = load_config("configs/goto-object.yaml", **{
-        "train.env_runners": 0, "train.envs_per_env_runner": 1,
-        "train.hyperparameters.train_batch_size_per_learner": 16,
-        "train.hyperparameters.num_steps_sampled_before_learning_starts": 16})
+    run = load_config(
+        "configs/goto-object.yaml",
+        **{
+            "train.env_runners": 0,
+            "train.envs_per_env_runner": 1,
+            "train.hyperparameters.train_batch_size_per_learner": 16,
+            "train.hyperparameters.num_steps_sampled_before_learning_starts": 16,
+        },
+    )
     env = register_training_env(run.domain.build(), run.seed)
     weights = []
     for _ in range(2):
@@ -215,11 +233,12 @@ def test_resume_keeps_c_and_the_test_log_exactly(tmp_path, pool_path):
     ckpt = latest_checkpoint(out)
     assert ckpt.name == "iteration_000002"
     assert len(read_log(out / "test-log.parquet", run.domain)) == 3  # the live log is ahead of the checkpoint
-    saved_c = BugMultiset.load(ckpt / "bugs.parquet", run.domain).to_table()
+    saved_c = bugs_table(read_bugs(ckpt / "bugs.parquet", run.domain))
     saved_log = read_log(ckpt / "test-log.parquet", run.domain)
 
-    resumed = training(tmp_path, pool_path, "guided", resume=True,
-                       **{"train.iterations": 4, "train.test_frequency": 0.25})
+    resumed = training(
+        tmp_path, pool_path, "guided", resume=True, **{"train.iterations": 4, "train.test_frequency": 0.25}
+    )
     try:
         assert resumed.iteration == 2
         assert ray.get(resumed.store.table.remote()).equals(saved_c)  # (d)
@@ -231,7 +250,7 @@ def test_resume_keeps_c_and_the_test_log_exactly(tmp_path, pool_path):
     assert log[: len(saved_log)] == saved_log
     assert [r.test for r in log] == list(range(len(log))) and [r.iteration for r in log] == [1, 2, 3, 4]
     assert [r["iteration"] for r in read_train_log(out / "train-log.parquet", run.domain)] == [1, 2, 3, 4]
-    assert BugMultiset.load(out / "bugs.parquet", run.domain).total >= BugMultiset.from_table(run.domain, saved_c).total
+    assert read_bugs(out / "bugs.parquet", run.domain).total >= bugs_from_table(run.domain, saved_c).total
 
 
 def test_a_checkpoint_keeps_its_test_in_flight_and_the_resumed_run_folds_it_in_unchanged(tmp_path, pool_path):
@@ -275,8 +294,15 @@ def test_a_checkpoint_keeps_its_test_in_flight_and_the_resumed_run_folds_it_in_u
 
 
 def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
-    slow_test = {"oracle.runs": 3, "oracle.early_exit": False, "oracle.reset_episodes": 5, "oracle.batch": 2,
-                 "train.iterations": 5, "train.test_frequency": 0.4, "train.checkpoint_every": 5}
+    slow_test = {
+        "oracle.runs": 3,
+        "oracle.early_exit": False,
+        "oracle.reset_episodes": 5,
+        "oracle.batch": 2,
+        "train.iterations": 5,
+        "train.test_frequency": 0.4,
+        "train.checkpoint_every": 5,
+    }
     run = training(tmp_path, pool_path, "standard", **slow_test)
     try:
         run.train()
@@ -286,7 +312,7 @@ def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
     assert [r["test_submitted"] for r in rows] == [-1, 0, -1, 1, -1]
     first = next(r["iteration"] for r in rows if 0 in r["tests_collected"])
     assert first > 2  # (e) iterations 3.. ran while test 0 was in flight
-    assert all(r["tests_in_flight"] >= 1 for r in rows[1: first - 1])
+    assert all(r["tests_in_flight"] >= 1 for r in rows[1 : first - 1])
 
 
 def test_a_tune_sweep_runs_one_trial_per_mode_and_seed(tmp_path, pool_path):

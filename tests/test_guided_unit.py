@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.guided import BUG_START, GuidedCallbacks, make_training_env, runner_stats
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.rllib.callbacks import BUG_START, GuidedCallbacks, make_training_env, runner_stats
 
 
 def test_an_episode_cut_by_sample_counts_its_whole_return():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from highway_env.envs.common.observation import KinematicObservation
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains.kinematics import NumpyKinematics
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.kinematics import NumpyKinematics
 
 CASES = [
     ("highway", {}),  # features_range left to highway-env's lane-based default

@@ -10,10 +10,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.multiset import BugMultiset, get_or_create_bug_store
-from pifuzz_rllib.ray_progress import unwrap
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.multiset import BugMultiset
+from pifuzz_rllib.distributed.bug_store import get_or_create_bug_store
+from pifuzz_rllib.distributed.progress import gather
+from pifuzz_rllib.io.bugs import bugs_from_table, bugs_table, read_bugs, write_bugs
 
 DOMAIN = domains.get("goto-object")
 
@@ -133,16 +135,16 @@ def saved(states, tmp_path):
     c.add(states[:3], [5, 6, 7], test=0)
     c.add(states[1:2] * 2 + states[3:4], [1, 2, 8], test=4)
     path = tmp_path / "bugs.parquet"
-    c.save(path)
+    write_bugs(path, c)
     return c, path
 
 
 def test_save_and_load_keep_entries_and_draws(saved):
     c, path = saved
-    back = BugMultiset.load(path, DOMAIN)
+    back = read_bugs(path, DOMAIN)
     assert back.multiplicities() == c.multiplicities() == [(5, 1), (6, 3), (7, 1), (8, 1)]
-    assert back.to_table().column("first_test").to_pylist() == [0, 0, 0, 4]
-    assert back.to_table().equals(c.to_table())
+    assert bugs_table(back).column("first_test").to_pylist() == [0, 0, 0, 4]
+    assert bugs_table(back).equals(bugs_table(c))
     assert back.sample(40, seed=9) == c.sample(40, seed=9)
 
 
@@ -163,26 +165,26 @@ def test_a_multiset_file_is_readable_with_pyarrow_alone(saved):
 def test_loading_for_another_domain_options_raises(saved):
     _, path = saved
     with pytest.raises(PifuzzError) as err:
-        BugMultiset.load(path, domains.get("goto-object", size=8))
+        read_bugs(path, domains.get("goto-object", size=8))
     assert_one_line(err, str(path), "options")
 
 
 def test_loading_another_schema_version_raises(saved):
     c, path = saved
-    table = c.to_table()
+    table = bugs_table(c)
     meta = {**table.schema.metadata, b"pifuzz.schema_version": b"2"}
     pq.write_table(table.replace_schema_metadata(meta), path)
     with pytest.raises(PifuzzError) as err:
-        BugMultiset.load(path, DOMAIN)
+        read_bugs(path, DOMAIN)
     assert_one_line(err, str(path), "schema version 2")
 
 
 def test_loading_another_kind_of_file_raises(saved):
     c, path = saved
-    table = c.to_table()
+    table = bugs_table(c)
     pq.write_table(table.replace_schema_metadata({**table.schema.metadata, b"pifuzz.kind": b"pool"}), path)
     with pytest.raises(PifuzzError) as err:
-        BugMultiset.load(path, DOMAIN)
+        read_bugs(path, DOMAIN)
     assert_one_line(err, str(path), "not a bug-multiset file")
 
 
@@ -197,7 +199,7 @@ def test_loading_a_bad_file_raises_one_line(saved, damage):
     else:
         path.unlink()
     with pytest.raises(PifuzzError) as err:
-        BugMultiset.load(path, DOMAIN)
+        read_bugs(path, DOMAIN)
     assert_one_line(err, str(path))
 
 
@@ -206,7 +208,7 @@ def test_a_failed_save_keeps_the_old_file(saved, states, monkeypatch):
     before = path.read_bytes()
     monkeypatch.setattr(pq, "write_table", lambda *a, **k: (_ for _ in ()).throw(OSError("disk full")))
     with pytest.raises(OSError):
-        c.save(path)
+        write_bugs(path, c)
     assert path.read_bytes() == before
     assert [p.name for p in path.parent.iterdir()] == [path.name]
 
@@ -227,22 +229,20 @@ def test_two_handles_of_a_named_store_share_one_multiset(ray_session, store_name
     assert ray_session.get(a.add.remote(states[:2], [0, 1], 0)) == (2, 2)
     assert ray_session.get(b.add.remote(states[:1], [3], 1)) == (2, 3)
     assert ray_session.get(a.counts.remote()) == ray_session.get(b.counts.remote()) == (2, 3)
-    assert ray_session.get(b.multiplicities.remote()) == [(0, 2), (1, 1)]
     local = multiset_with(states[:2], [2, 1])
     assert [tag(s) for s in ray_session.get(a.sample.remote(30, 4))] == [tag(s) for s in local.sample(30, 4)]
 
 
-def test_a_store_saves_and_loads_files(ray_session, store_name, states, tmp_path):
+def test_a_store_hands_c_over_as_a_table_and_takes_one_back(ray_session, store_name, states):
     store = get_or_create_bug_store(store_name, DOMAIN)
     ray_session.get(store.add.remote(states[:3], [0, 1, 2], 0))
-    path = tmp_path / "bugs.parquet"
-    ray_session.get(store.save.remote(str(path)))
-    assert BugMultiset.load(path, DOMAIN).multiplicities() == [(0, 1), (1, 1), (2, 1)]
+    table = ray_session.get(store.table.remote())
+    assert bugs_from_table(DOMAIN, table).multiplicities() == [(0, 1), (1, 1), (2, 1)]
     ray_session.get(store.add.remote(states[3:4], [3], 1))
-    assert unwrap(store.load.remote(str(path))) == (3, 3)
+    assert ray_session.get(store.replace.remote(table)) == (3, 3)
     with pytest.raises(PifuzzError) as err:
-        unwrap(store.load.remote(str(tmp_path / "none.parquet")))
-    assert_one_line(err, "none.parquet", "not found")
+        gather([store.replace.remote(table.drop_columns(["pair_id"]))])
+    assert_one_line(err, "columns do not match")
 
 
 def test_a_store_of_another_domain_is_refused(ray_session, store_name):

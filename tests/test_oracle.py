@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 import toy
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.policies import batched
-from pifuzz_rllib.domains.base import FAILURE, SUCCESS, TIMEOUT
-from pifuzz_rllib.oracle import VERDICTS, LockstepRunner, OracleSettings, is_bug, run_seed, witnesses
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.core.oracle import VERDICTS, LockstepRunner, OracleSettings, is_bug, run_seed, witnesses
+from pifuzz_rllib.core.policies import batched
 
 XS = list(range(0, 10))  # s at x = 0..9: s' is odd (a bug for odd_trap) exactly when x is even
 
@@ -96,8 +96,11 @@ def test_runs_from_s_and_s_relaxed_share_their_seeds():
 
 def settled_by(r, i: int) -> set[str]:
     """The verdicts that run i of a pair's result settles as "not a bug"."""
-    return {v for v in VERDICTS if not witnesses(v, r.returns_relaxed[i], r.returns[i], r.outcomes_relaxed[i],
-                                                 r.outcomes[i])}
+    return {
+        v
+        for v in VERDICTS
+        if not witnesses(v, r.returns_relaxed[i], r.returns[i], r.outcomes_relaxed[i], r.outcomes[i])
+    }
 
 
 def test_a_bug_is_confirmed_by_all_n_runs_and_a_non_bug_stops_once_every_verdict_is_settled():
@@ -130,8 +133,10 @@ def test_without_early_exit_every_pair_gets_n_runs_and_the_same_verdicts():
 def test_verdicts_do_not_depend_on_the_batch_size():
     small = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=2))
     large = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=64))
-    outcomes = [[(r.verdicts, r.returns, r.returns_relaxed, r.outcomes, r.outcomes_relaxed) for r in results]
-                for results in (small, large)]
+    outcomes = [
+        [(r.verdicts, r.returns, r.returns_relaxed, r.outcomes, r.outcomes_relaxed) for r in results]
+        for results in (small, large)
+    ]
     assert outcomes[0] == outcomes[1]
 
 
@@ -178,8 +183,10 @@ def test_a_policy_that_raises_is_named_in_one_error():
         LockstepRunner(toy.Line(), broken, OracleSettings(), name="my-policy").test(toy.line_pairs([1]))
 
 
-@pytest.mark.parametrize("bad", [lambda o: np.full(len(o), 7), lambda o: np.ones((len(o), 2), dtype=np.int64),
-                                 lambda o: np.full(len(o), 0.5)])
+@pytest.mark.parametrize(
+    "bad",
+    [lambda o: np.full(len(o), 7), lambda o: np.ones((len(o), 2), dtype=np.int64), lambda o: np.full(len(o), 0.5)],
+)
 def test_actions_that_do_not_fit_the_action_space_are_refused(bad):
     with pytest.raises(PifuzzError, match="do not fit the action space Discrete"):
         LockstepRunner(toy.Line(), bad, OracleSettings(), name="p").test(toy.line_pairs([1]))

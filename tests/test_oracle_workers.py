@@ -8,24 +8,28 @@ import numpy as np
 import pytest
 import toy
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.oracle import OracleSettings
-from pifuzz_rllib.oracle_workers import Oracle
-from pifuzz_rllib.pool import Pool
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import Pool, fuzz
+from pifuzz_rllib.core.oracle import OracleSettings
+from pifuzz_rllib.distributed.oracle_workers import Oracle
 
 SETTINGS = OracleSettings(runs=3, seed=1, batch=8)
 
 
 def line_pool(xs=range(10)) -> Pool:
     pairs = toy.line_pairs(xs)
-    return Pool(domain=toy.Line(), s_relaxed=[p[1] for p in pairs], s=[p[2] for p in pairs],
-                obs=np.zeros((len(pairs), 2), dtype=np.float32))
+    return Pool(
+        domain=toy.Line(),
+        s_relaxed=[p[1] for p in pairs],
+        s=[p[2] for p in pairs],
+        obs=np.zeros((len(pairs), 2), dtype=np.float32),
+    )
 
 
 slow_trap = toy.slow_trap
+
 
 def verdicts(result):
     return [(r.pair_id, r.bug, r.returns, r.returns_relaxed, r.seeds) for r in result.results]
@@ -92,8 +96,10 @@ def test_workers_go_where_their_custom_resource_is(ray_session):
 
 
 def test_workers_that_cannot_be_placed_are_an_error_not_a_hang(ray_session):
-    expected = (r"only [0-2] of 3 oracle workers started in 2 s: "
-                r"each needs 0 CPU and \{'oracle': 1\}; the cluster has .*'oracle': 2")
+    expected = (
+        r"only [0-2] of 3 oracle workers started in 2 s: "
+        r"each needs 0 CPU and \{'oracle': 1\}; the cluster has .*'oracle': 2"
+    )
     with pytest.raises(PifuzzError, match=expected):
         Oracle(line_pool(), workers=3, num_cpus=0, resources={"oracle": 1}, start_timeout=2)
 
@@ -116,12 +122,17 @@ def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_sessi
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune.registry import register_env
 
-    from pifuzz_rllib.rllib_policy import snapshot_from_algorithm
+    from pifuzz_rllib.rllib.policy import snapshot_from_algorithm
 
     d = domains.get(name)
     register_env(f"test-{name}", lambda cfg: d.make_env())
-    algo = (PPOConfig().environment(f"test-{name}").env_runners(num_env_runners=0)
-            .rl_module(model_config={"fcnet_hiddens": [16, 16]}).build_algo())
+    algo = (
+        PPOConfig()
+        .environment(f"test-{name}")
+        .env_runners(num_env_runners=0)
+        .rl_module(model_config={"fcnet_hiddens": [16, 16]})
+        .build_algo()
+    )
     snapshot = snapshot_from_algorithm(algo)
     algo.stop()
     pool = fuzz(d, FuzzConfig(pairs=6, ct=0.0, fmb=5), seed=0)

@@ -8,8 +8,8 @@ import pytest
 from gymnasium.envs.box2d import bipedal_walker as bw
 from minigrid.core.world_object import Ball
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains.base import FAILURE, SUCCESS, TIMEOUT, set_elapsed_steps
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, set_elapsed_steps
 from pifuzz_rllib.examples.heuristics import lunar_lander
 
 
@@ -139,16 +139,21 @@ def test_minigrid_max_steps_is_a_time_out():
 def test_goto_object_done_beside_the_target_is_a_success_and_elsewhere_a_failure():
     d, env, u = minigrid("goto-object")
     tx, ty = u.target_pos
-    beside = next((x, y) for x, y in [(tx - 1, ty), (tx + 1, ty), (tx, ty - 1), (tx, ty + 1)]
-                  if u.grid.get(x, y) is None)
+    beside = next(
+        (x, y) for x, y in [(tx - 1, ty), (tx + 1, ty), (tx, ty - 1), (tx, ty + 1)] if u.grid.get(x, y) is None
+    )
     u.agent_pos = beside
     outcome, r, term, _ = run(d, env, lambda o: 6, None, limit=1)  # MiniGrid's done
     assert (outcome, term) == (SUCCESS, True) and r > 0
 
     d, env, u = minigrid("goto-object")
     tx, ty = u.target_pos
-    far = next((x, y) for x in range(1, u.width - 1) for y in range(1, u.height - 1)
-               if abs(x - tx) + abs(y - ty) > 1 and u.grid.get(x, y) is None)
+    far = next(
+        (x, y)
+        for x in range(1, u.width - 1)
+        for y in range(1, u.height - 1)
+        if abs(x - tx) + abs(y - ty) > 1 and u.grid.get(x, y) is None
+    )
     u.agent_pos = far
     outcome, r, term, _ = run(d, env, lambda o: 6, None, limit=1)
     assert (outcome, r, term) == (FAILURE, 0, True)

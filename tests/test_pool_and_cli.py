@@ -13,13 +13,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.atomic import atomic_path
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.pool import SCHEMA_VERSION, read_pool, to_table, write_pool
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.io.atomic import atomic_path
+from pifuzz_rllib.io.pool import SCHEMA_VERSION, read_pool, to_table, write_pool
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -133,8 +133,20 @@ def test_a_failed_write_leaves_the_old_file_and_no_temp(tmp_path):
 
 def test_fuzz_writes_a_pool_that_pool_info_describes(tmp_path, capsys):
     out = tmp_path / "pool.parquet"
-    code = main(["fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--pairs", "7", "--seed", "2",
-                 "--out", str(out), "--quiet"])
+    code = main(
+        [
+            "fuzz",
+            "--config",
+            str(CONFIGS / "goto-object.yaml"),
+            "--pairs",
+            "7",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == 0
     capsys.readouterr()
     assert main(["pool", "info", str(out)]) == 0
@@ -146,17 +158,43 @@ def test_fuzz_with_a_policy_given_as_module_function(tmp_path, capsys, monkeypat
     (tmp_path / "my_policies.py").write_text("def forward(obs):\n    return 2\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     out = tmp_path / "pool.parquet"
-    code = main(["fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--pairs", "5", "--policy",
-                 "my_policies:forward", "--out", str(out), "--quiet"])
+    code = main(
+        [
+            "fuzz",
+            "--config",
+            str(CONFIGS / "goto-object.yaml"),
+            "--pairs",
+            "5",
+            "--policy",
+            "my_policies:forward",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == 0
     assert read_pool(out).fuzz["policy"] == "my_policies:forward"
 
 
 def test_fuzz_with_the_guard_and_a_solvable_by_policy_reports_what_it_kept(tmp_path, capsys):
     out = tmp_path / "pool.parquet"
-    code = main(["fuzz", "--config", str(CONFIGS / "lunar-lander.yaml"), "--pairs", "4", "--guard",
-                 "--solvable-by", "pifuzz_rllib.examples.heuristics:lunar_lander", "--solvable-runs", "2",
-                 "--out", str(out), "--quiet"])
+    code = main(
+        [
+            "fuzz",
+            "--config",
+            str(CONFIGS / "lunar-lander.yaml"),
+            "--pairs",
+            "4",
+            "--guard",
+            "--solvable-by",
+            "pifuzz_rllib.examples.heuristics:lunar_lander",
+            "--solvable-runs",
+            "2",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == 0
     pool = read_pool(out)
     c, settings = pool.fuzz["counters"], pool.fuzz["settings"]
@@ -172,12 +210,16 @@ def test_fuzz_with_the_guard_and_a_solvable_by_policy_reports_what_it_kept(tmp_p
     [
         ("domain: {name: pong}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n", ["domain.name", "unknown domain 'pong'"]),
         ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: 1, fmb: 3, speed: 2}\n", ["fuzz.speed", "Extra inputs"]),
-        ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: -1, fmb: 3}\n",
-         ["fuzz.ct", "greater than or equal to 0", "-1"]),
+        (
+            "domain: {name: goto-object}\nfuzz: {pairs: 5, ct: -1, fmb: 3}\n",
+            ["fuzz.ct", "greater than or equal to 0", "-1"],
+        ),
         ("domain: {name: goto-object}\nfuzz: {pairs: 0, ct: 1, fmb: 3}\n", ["fuzz.pairs", "greater than 0"]),
         ("domain: {name: goto-object}\nfuzz: {pairs: 5, ct: 1, fmb: 3, p_seed: 1.5}\n", ["fuzz.p_seed", "1.5"]),
-        ("domain: {name: goto-object, options: {colour: red}}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n",
-         ["domain", "unknown option(s) ['colour']"]),
+        (
+            "domain: {name: goto-object, options: {colour: red}}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n",
+            ["domain", "unknown option(s) ['colour']"],
+        ),
         ("domain: {name: goto-object, options: {size: large}}\nfuzz: {pairs: 5, ct: 1, fmb: 3}\n", ["size"]),
         ("domain: {name: goto-object}\n", ["fuzz", "Field required"]),
         ("domain: [unclosed\n", ["not valid YAML"]),
@@ -213,32 +255,50 @@ def test_a_damaged_pool_file_gets_one_line(pool_file, tmp_path, capsys, damage):
 def test_a_failed_fuzz_keeps_the_existing_output(tmp_path, capsys):
     out = tmp_path / "pool.parquet"
     out.write_bytes(b"precious")
-    path = write_config(tmp_path, "domain: {name: goto-object}\nfuzz: {pairs: 3, ct: 1.0e9, fmb: 3, "
-                                  "stall_iterations: 5}\n")
+    path = write_config(
+        tmp_path, "domain: {name: goto-object}\nfuzz: {pairs: 3, ct: 1.0e9, fmb: 3, stall_iterations: 5}\n"
+    )
     code, err = run_cli(capsys, "fuzz", "--config", str(path), "--out", str(out), "--quiet")
     assert_one_line_error(code, err, "found 0 of 3 pairs")
     assert out.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml", "pool.parquet"]
 
 
-@pytest.mark.parametrize("spec, fragment", [("nomodule_xyz:f", "cannot import"), ("os:nope", "no callable 'nope'"),
-                                            ("justaname", "justaname: checkpoint not found")])
+@pytest.mark.parametrize(
+    "spec, fragment",
+    [
+        ("nomodule_xyz:f", "cannot import"),
+        ("os:nope", "no callable 'nope'"),
+        ("justaname", "justaname: checkpoint not found"),
+    ],
+)
 def test_a_bad_policy_spec_gets_one_line(tmp_path, capsys, spec, fragment):
-    code, err = run_cli(capsys, "fuzz", "--config", str(CONFIGS / "goto-object.yaml"), "--policy", spec,
-                        "--out", str(tmp_path / "o.parquet"))
+    code, err = run_cli(
+        capsys,
+        "fuzz",
+        "--config",
+        str(CONFIGS / "goto-object.yaml"),
+        "--policy",
+        spec,
+        "--out",
+        str(tmp_path / "o.parquet"),
+    )
     assert_one_line_error(code, err, fragment)
 
 
 def test_the_installed_command_prints_no_traceback(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(tmp_path / "x.parquet")],
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(tmp_path / "x.parquet")],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == EXIT_BAD_INPUT
     assert result.stderr.strip() == f"pifuzz: error: {tmp_path / 'x.parquet'}: pair-pool file not found"
 
 
 @pytest.mark.parametrize("name", domains.names())
 def test_every_shipped_config_is_valid(name):
-    from pifuzz_rllib.config import load_config
+    from pifuzz_rllib.core.config import load_config
 
     config = load_config(CONFIGS / f"{name}.yaml")
     assert config.domain.name == name
@@ -262,9 +322,13 @@ def test_a_closed_stdout_ends_quietly(pool_file):
     os.close(read_end)  # every write now fails with EPIPE
     try:
         # unbuffered, so the first write fails inside the command, not in the exit flush
-        result = subprocess.run([sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(pool_file)],
-                                stdout=write_end, stderr=subprocess.PIPE, text=True,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        result = subprocess.run(
+            [sys.executable, "-m", "pifuzz_rllib.cli", "pool", "info", str(pool_file)],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
     finally:
         os.close(write_end)
     assert (result.returncode, result.stderr) == (1, "")

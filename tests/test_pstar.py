@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pifuzz_rllib.pstar import delta, normalised, p_star, scale
+from pifuzz_rllib.core.pstar import delta, normalised, p_star, scale
 
 
 def test_positive_returns_follow_the_paper_exactly():

@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains.bipedal import DEFAULT_ROUGHNESS, regenerate_terrain
-from pifuzz_rllib.domains.lunar_lander import H, PAD
-from pifuzz_rllib.errors import NotRelaxable
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.bipedal import DEFAULT_ROUGHNESS, regenerate_terrain
+from pifuzz_rllib.core.domains.lunar_lander import PAD, H
+from pifuzz_rllib.core.errors import NotRelaxable
 
-TERRAIN_FIELDS = {"lunar-lander": {"override_at", "helipad_y", "terrain_y"},
-                  "bipedal": {"override_at", "terrain_y", "terrain_from"}}
+TERRAIN_FIELDS = {
+    "lunar-lander": {"override_at", "helipad_y", "terrain_y"},
+    "bipedal": {"override_at", "terrain_y", "terrain_from"},
+}
 
 
 def state_after(name: str, steps: int, seed: int = 0):
@@ -67,8 +69,15 @@ def test_bipedal_terrain_under_and_behind_the_walker_is_kept():
 
 def test_bipedal_regenerated_terrain_is_smoother_than_the_default():
     terrain = np.full(200, 5.0)
-    slope = {r: np.mean([np.abs(np.diff(regenerate_terrain(terrain, 10, r, np.random.default_rng(k))[10:])).mean()
-                         for k in range(50)]) for r in (0.7, DEFAULT_ROUGHNESS)}
+    slope = {
+        r: np.mean(
+            [
+                np.abs(np.diff(regenerate_terrain(terrain, 10, r, np.random.default_rng(k))[10:])).mean()
+                for k in range(50)
+            ]
+        )
+        for r in (0.7, DEFAULT_ROUGHNESS)
+    }
     assert slope[0.7] < slope[DEFAULT_ROUGHNESS]
 
 

@@ -7,8 +7,8 @@ import pyarrow as pa
 import pytest
 from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains.minigrid_common import EMPTY_CELL, grid_array
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.minigrid_common import EMPTY_CELL, grid_array
 
 EMPTY = list(EMPTY_CELL)
 OBJECTS = {OBJECT_TO_IDX[t] for t in ("key", "ball", "box")}

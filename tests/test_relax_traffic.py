@@ -8,14 +8,14 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.domains.traffic import VEHICLE_TYPE
-from pifuzz_rllib.errors import NotRelaxable
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.traffic import VEHICLE_TYPE
+from pifuzz_rllib.core.errors import NotRelaxable
 
 NAMES = ["intersection", "highway"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _state(name: str, remove: int = 2, seed: int = 0):
     d = domains.get(name, remove=remove)
     env = d.make_env()
@@ -98,8 +98,11 @@ def test_relaxation_changes_what_the_ego_sees(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_only_the_ego_left_is_not_relaxable(name):
     d, s = _state(name)
-    ego_only = {**s, "vehicles": [s["vehicles"][i] for i in s["controlled"]],
-                "controlled": list(range(len(s["controlled"])))}
+    ego_only = {
+        **s,
+        "vehicles": [s["vehicles"][i] for i in s["controlled"]],
+        "controlled": list(range(len(s["controlled"]))),
+    }
     with pytest.raises(NotRelaxable):
         d.relax(ego_only, np.random.default_rng(0))
 
@@ -121,7 +124,7 @@ def test_relaxing_down_to_the_ego_then_raises(name):
 def test_intersection_constants_do_not_leak_into_idm_vehicle():
     from highway_env.vehicle.behavior import IDMVehicle
 
-    from pifuzz_rllib.domains.intersection import IntersectionIDMVehicle
+    from pifuzz_rllib.core.domains.intersection import IntersectionIDMVehicle
 
     _state("intersection")
     assert (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN) == (10.0, 3.0, -5.0)
@@ -184,8 +187,10 @@ def test_connected_lanes_let_traffic_see_leaders_on_the_next_segment():
             elif front_on is not None:  # a leader only the connected search finds: on a segment that follows
                 net = road_on.network
                 assert not net.get_lane(v_on.lane_index).on_lane(front_on.position, margin=1)
-                assert any(lane.on_lane(front_on.position, margin=1)
-                           for lanes in net.graph[v_on.lane_index[1]].values() for lane in lanes)
+                assert any(
+                    lane.on_lane(front_on.position, margin=1)
+                    for lanes in net.graph[v_on.lane_index[1]].values()
+                    for lane in lanes
+                )
                 seen_across += 1
     assert seen_across >= 1, seen_across
-

@@ -10,21 +10,28 @@ import numpy as np
 import pytest
 import ray
 
-from pifuzz_rllib import domains
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.pool import write_pool
-from pifuzz_rllib.replay import COUNTERS, EPISODES, buffer_state, buffer_tables
-from pifuzz_rllib.rllib_policy import ALGORITHM_IN_RUN_CHECKPOINT, load_checkpoint, snapshot_table
-from pifuzz_rllib.training import GuidedTraining, latest_checkpoint
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.io.pool import write_pool
+from pifuzz_rllib.io.runs import ALGORITHM_IN_CHECKPOINT, latest_checkpoint, tensor_table
+from pifuzz_rllib.rllib.policy import load_checkpoint, snapshot_arrays
+from pifuzz_rllib.rllib.replay import COUNTERS, EPISODES, buffer_state, buffer_tables
+from pifuzz_rllib.training import GuidedTraining
 
 GOTO = {  # goto-object's DQN (uniform episode replay) in small batches, learning from the first iteration
-    "train.iterations": 2, "train.test_frequency": 0.5, "train.checkpoint_every": 2,
-    "train.env_runners": 0, "train.envs_per_env_runner": 2,
+    "train.iterations": 2,
+    "train.test_frequency": 0.5,
+    "train.checkpoint_every": 2,
+    "train.env_runners": 0,
+    "train.envs_per_env_runner": 2,
     "train.hyperparameters.train_batch_size_per_learner": 16,
     "train.hyperparameters.num_steps_sampled_before_learning_starts": 16,
-    "oracle.runs": 2, "oracle.reset_episodes": 2, "oracle.workers": 1, "fuzz.pairs": 10,
+    "oracle.runs": 2,
+    "oracle.reset_episodes": 2,
+    "oracle.workers": 1,
+    "fuzz.pairs": 10,
 }
 
 
@@ -57,9 +64,9 @@ def test_a_resumed_dqn_run_has_the_saved_replay_buffer_and_samples_as_it_would_h
     # The checkpoint's DQN policy, from its typed rows, is the one in RLlib's Algorithm checkpoint.
     ckpt, env = latest_checkpoint(tmp_path / "run"), run.domain.make_env()
     typed = load_checkpoint(ckpt, env.observation_space, env.action_space)
-    by_rllib = load_checkpoint(ckpt / ALGORITHM_IN_RUN_CHECKPOINT, env.observation_space, env.action_space)
+    by_rllib = load_checkpoint(ckpt / ALGORITHM_IN_CHECKPOINT, env.observation_space, env.action_space)
     assert typed.algorithm == "DQN" and typed.spec == by_rllib.spec
-    assert snapshot_table(typed).equals(snapshot_table(by_rllib))
+    assert tensor_table(snapshot_arrays(typed)).equals(tensor_table(snapshot_arrays(by_rllib)))
 
     resumed = goto_run(tmp_path, resume=True)
     try:
@@ -73,8 +80,9 @@ def test_a_resumed_dqn_run_has_the_saved_replay_buffer_and_samples_as_it_would_h
     assert state["episode_id_to_index"] == saved["episode_id_to_index"]
     assert all(state[k] == saved[k] for k in COUNTERS)
     for got, want in zip(state["episodes"], saved["episodes"]):
-        assert [got[k] for k in ("id_", "t_started", "t", "is_terminated", "is_truncated")] == \
-               [want[k] for k in ("id_", "t_started", "t", "is_terminated", "is_truncated")]
+        assert [got[k] for k in ("id_", "t_started", "t", "is_terminated", "is_truncated")] == [
+            want[k] for k in ("id_", "t_started", "t", "is_terminated", "is_truncated")
+        ]
         for name in ("observations", "actions", "rewards"):
             assert got[name]["lookback"] == want[name]["lookback"]
             np.testing.assert_array_equal(got[name]["data"], want[name]["data"])
@@ -106,15 +114,30 @@ def cpus_freed(timeout_s=30.0) -> bool:
 
 def one_episode_state():
     """An ``EpisodeReplayBuffer.get_state()`` of one 2-step episode with a lookback of 1 (a cut chunk)."""
+
     def buf(data, lookback=1):
         return {"data": np.asarray(data), "lookback": lookback, "finalized": True, "space": None}
 
-    episode = {"id_": "e0", "t_started": 5, "t": 7, "is_terminated": True, "is_truncated": False,
-               "observations": buf(np.arange(24, dtype=np.float32).reshape(4, 3, 2)),  # lookback, 2 steps, last
-               "actions": buf([0, 2, 1]), "rewards": buf([0.0, 0.0, 0.75]),
-               "extra_model_outputs": {"weights_seq_no": buf([3, 3, 4])}}
-    return {"episodes": [episode], "episode_id_to_index": [("e0", 4)], "_indices": [(4, 1), (4, 0)],
-            "_num_episodes_evicted": 4, "_num_timesteps": 2, "_num_timesteps_added": 40, "sampled_timesteps": 64}
+    episode = {
+        "id_": "e0",
+        "t_started": 5,
+        "t": 7,
+        "is_terminated": True,
+        "is_truncated": False,
+        "observations": buf(np.arange(24, dtype=np.float32).reshape(4, 3, 2)),  # lookback, 2 steps, last
+        "actions": buf([0, 2, 1]),
+        "rewards": buf([0.0, 0.0, 0.75]),
+        "extra_model_outputs": {"weights_seq_no": buf([3, 3, 4])},
+    }
+    return {
+        "episodes": [episode],
+        "episode_id_to_index": [("e0", 4)],
+        "_indices": [(4, 1), (4, 0)],
+        "_num_episodes_evicted": 4,
+        "_num_timesteps": 2,
+        "_num_timesteps_added": 40,
+        "sampled_timesteps": 64,
+    }
 
 
 def test_the_replay_tables_give_back_the_buffer_state_they_were_made_of(tmp_path):
@@ -123,8 +146,9 @@ def test_the_replay_tables_give_back_the_buffer_state_they_were_made_of(tmp_path
     episodes, indices = buffer_tables(state, rng, domains.get("goto-object"))
     back, back_rng = buffer_state(episodes, indices, (None, None), tmp_path / EPISODES)
     assert back_rng == rng
-    assert [back[k] for k in ("episode_id_to_index", "_indices", *COUNTERS)] == \
-           [state[k] for k in ("episode_id_to_index", "_indices", *COUNTERS)]
+    assert [back[k] for k in ("episode_id_to_index", "_indices", *COUNTERS)] == [
+        state[k] for k in ("episode_id_to_index", "_indices", *COUNTERS)
+    ]
     got, want = back["episodes"][0], state["episodes"][0]
     assert [got[k] for k in ("id_", "t_started", "t", "is_terminated", "is_truncated")] == ["e0", 5, 7, True, False]
     for name in ("observations", "actions", "rewards"):
@@ -135,8 +159,9 @@ def test_the_replay_tables_give_back_the_buffer_state_they_were_made_of(tmp_path
     assert len(got["infos"]["data"]) == 4  # one (empty) info per observation, as RLlib keeps them
 
 
-@pytest.mark.parametrize("key, message", [("pifuzz.shapes", "header is incomplete"),
-                                          ("pifuzz._num_timesteps", "header is incomplete")])
+@pytest.mark.parametrize(
+    "key, message", [("pifuzz.shapes", "header is incomplete"), ("pifuzz._num_timesteps", "header is incomplete")]
+)
 def test_a_replay_file_with_a_malformed_header_is_refused_in_one_line(tmp_path, key, message):
     episodes, indices = buffer_tables(one_episode_state(), {}, domains.get("goto-object"))
     meta = {k: v for k, v in episodes.schema.metadata.items() if k != key.encode()}

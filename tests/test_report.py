@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
-from pifuzz_rllib.config import load_config, to_yaml
-from pifuzz_rllib.errors import PifuzzError
+from pifuzz_rllib.core.config import load_config, to_yaml
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.io.results import TestRecord, write_log
+from pifuzz_rllib.io.runs import TRAIN_KIND, TRAIN_SCHEMA, read_train_log, write_table, write_train_log
 from pifuzz_rllib.report import outside, per_interval, reward_edges, run_folders, summarise
-from pifuzz_rllib.results import TestRecord, write_log
-from pifuzz_rllib.training import (STATE_KIND, STATE_SCHEMA, TRAIN_KIND, TRAIN_SCHEMA_V1, read_train_log,
-                                   write_table, write_train_log)
 
 
 def test_policies_fall_into_half_open_intervals_and_the_last_holds_its_upper_edge():
@@ -49,31 +47,51 @@ def test_reward_edges_span_the_tested_rewards():
         reward_edges([math.nan], 3)
 
 
-def write_run(folder: Path, mode: str, seed: int, tests: list[tuple[float, int]],
-              config: str = "configs/dynamic-obstacles.yaml") -> None:
-    """A run folder as GuidedTraining writes it: config, train log, test log and a checkpoint's state."""
+def write_run(
+    folder: Path, mode: str, seed: int, tests: list[tuple[float, int]], config: str = "configs/dynamic-obstacles.yaml"
+) -> None:
+    """A run folder as GuidedTraining writes it: config, train log (naming its mode and seed) and test log."""
     run = load_config(config, seed=seed)
     domain = run.domain.build()
     folder.mkdir(parents=True)
     (folder / "config.yaml").write_text(to_yaml(run))
-    rows = [{"iteration": i, "env_steps": 100 * i, "episode_return_mean": 0.5, "ordinary_return_mean": 0.25 * i,
-             "returns": [], "window": [], "p_star": 0.0, "bug_starts": 3 * (mode == "guided"),
-             "bug_start_steps": 20 * (mode == "guided"), "c_unique": i,
-             "c_total": 2 * i, "test_submitted": -1, "tests_collected": [], "tests_in_flight": 0, "seconds": 1.5,
-             "test_wait_seconds": 0.0} for i in (1, 2)]
-    write_train_log(folder / "train-log.parquet", rows, domain)
+    rows = [
+        {
+            "iteration": i,
+            "env_steps": 100 * i,
+            "episode_return_mean": 0.5,
+            "ordinary_return_mean": 0.25 * i,
+            "returns": [],
+            "window": [],
+            "p_star": 0.0,
+            "bug_starts": 3 * (mode == "guided"),
+            "bug_start_steps": 20 * (mode == "guided"),
+            "c_unique": i,
+            "c_total": 2 * i,
+            "test_submitted": -1,
+            "tests_collected": [],
+            "tests_in_flight": 0,
+            "seconds": 1.5,
+            "test_wait_seconds": 0.0,
+        }
+        for i in (1, 2)
+    ]
+    write_train_log(folder / "train-log.parquet", rows, domain, mode=mode, seed=str(seed))
     by_verdict = {"return": [], "return_solved": [], "outcome": []}
-    write_log(folder / "test-log.parquet", domain,
-              [TestRecord(k, k + 1, 100 * (k + 1), r, 0.5, b, list(range(b)), {**by_verdict, "return": list(range(b))},
-                          5, 0, 1.0) for k, (r, b) in enumerate(tests)])
-    ckpt = folder / "checkpoints" / "iteration_000002"
-    ckpt.mkdir(parents=True)
-    write_table(ckpt / "state.parquet", [{"mode": mode, "seed": seed, "pool": "pool.parquet", "pool_sha256": ""}],
-                STATE_SCHEMA, STATE_KIND, domain)
+    write_log(
+        folder / "test-log.parquet",
+        domain,
+        [
+            TestRecord(
+                k, k + 1, 100 * (k + 1), r, 0.5, b, list(range(b)), {**by_verdict, "return": list(range(b))}, 5, 0, 1.0
+            )
+            for k, (r, b) in enumerate(tests)
+        ],
+    )
     assert len(read_train_log(folder / "train-log.parquet", domain)) == 2
 
 
-def test_a_run_folder_is_summarised_from_its_logs_and_its_checkpoint(tmp_path):
+def test_a_run_folder_is_summarised_from_its_logs(tmp_path):
     write_run(tmp_path / "r", "guided", 3, [(0.5, 4), (0.75, 1)])
     s = summarise(tmp_path / "r")
     assert (s.domain, s.mode, s.seed, s.iterations, s.env_steps) == ("dynamic-obstacles", "guided", 3, 2, 200)
@@ -82,30 +100,13 @@ def test_a_run_folder_is_summarised_from_its_logs_and_its_checkpoint(tmp_path):
     assert (s.rewards, s.bugs) == ((0.5, 0.75), (4, 1))
 
 
-def test_a_run_before_its_first_checkpoint_is_named_by_its_train_logs_header(tmp_path):
-    write_run(tmp_path / "r", "standard", 4, [(0.5, 4)])
-    shutil.rmtree(tmp_path / "r" / "checkpoints")
-    assert (summarise(tmp_path / "r").mode, summarise(tmp_path / "r").seed) == ("-", 4)  # an older log: unknown mode
-    domain = load_config("configs/dynamic-obstacles.yaml").domain.build()
-    rows = read_train_log(tmp_path / "r" / "train-log.parquet", domain)
-    write_train_log(tmp_path / "r" / "train-log.parquet", rows, domain, mode="guided", seed="4")
-    assert (summarise(tmp_path / "r").mode, summarise(tmp_path / "r").seed) == ("guided", 4)
-
-
-def test_a_version_1_train_log_is_read_without_bug_start_steps_and_a_newer_one_is_refused(capsys, tmp_path):
+def test_a_train_log_of_another_schema_version_is_refused(capsys, tmp_path):
     write_run(tmp_path / "r", "guided", 3, [(0.5, 4)])
     domain = load_config("configs/dynamic-obstacles.yaml").domain.build()
     log = tmp_path / "r" / "train-log.parquet"
-    rows = [{k: v for k, v in r.items() if k != "bug_start_steps"} for r in read_train_log(log, domain)]
-    write_table(log, rows, TRAIN_SCHEMA_V1, TRAIN_KIND, domain, version=1)  # as pifuzz wrote it before
-    assert [r["bug_start_steps"] for r in read_train_log(log, domain)] == [None, None]
-    s = summarise(tmp_path / "r")
-    assert (s.bug_starts, s.bug_start_steps) == (6, None)
-    assert main(["summary", str(tmp_path / "r")]) == 0
-    assert "| 0.50 | 6 | 2 / 4 |" in capsys.readouterr().out  # no share where the log did not record it
-    write_table(log, rows, TRAIN_SCHEMA_V1, TRAIN_KIND, domain, version=3)
+    write_table(log, read_train_log(log, domain), TRAIN_SCHEMA, TRAIN_KIND, domain, version=3, mode="guided", seed="3")
     assert main(["summary", str(tmp_path / "r")]) == EXIT_BAD_INPUT
-    assert "train-log schema version 3; this pifuzz reads version 1 or 2" in capsys.readouterr().err
+    assert "train-log schema version 3; this pifuzz reads version 2" in capsys.readouterr().err
 
 
 def test_a_sweep_folder_stands_for_the_runs_inside_it(tmp_path):
@@ -147,10 +148,12 @@ def test_the_figure_is_written_and_a_bad_request_keeps_what_was_on_disk(capsys, 
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     write_run(tmp_path / "c", "guided", 0, [(0.0, 1)], config="configs/goto-object.yaml")
     before = figure.read_bytes()
-    for argv, fragment in [([str(tmp_path / "a"), str(tmp_path / "c")], "one domain"),
-                           ([str(tmp_path / "a"), "--intervals", "0"], "--intervals"),
-                           ([str(tmp_path / "a"), "--reward-range", "1", "0"], "--reward-range"),
-                           ([str(tmp_path / "nothing")], "not a run folder")]:
+    for argv, fragment in [
+        ([str(tmp_path / "a"), str(tmp_path / "c")], "one domain"),
+        ([str(tmp_path / "a"), "--intervals", "0"], "--intervals"),
+        ([str(tmp_path / "a"), "--reward-range", "1", "0"], "--reward-range"),
+        ([str(tmp_path / "nothing")], "not a run folder"),
+    ]:
         capsys.readouterr()
         assert main(["summary", *argv, "--figure", str(figure)]) == EXIT_BAD_INPUT
         err = capsys.readouterr().err.strip()

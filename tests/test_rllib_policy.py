@@ -12,11 +12,26 @@ import pytest
 import torch
 from ray.rllib.core.columns import Columns
 
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.files import read_parquet, write_parquet
-from pifuzz_rllib.policies import per_observation
-from pifuzz_rllib.rllib_policy import (SNAPSHOT_SCHEMA, build_policy, load_checkpoint, snapshot_from_algorithm,
-                                       snapshot_from_table, snapshot_table)
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.io.files import read_parquet, write_parquet
+from pifuzz_rllib.io.runs import TENSOR_SCHEMA, tensor_table, tensors
+from pifuzz_rllib.rllib.policy import (
+    build_policy,
+    load_checkpoint,
+    per_observation,
+    snapshot_arrays,
+    snapshot_from_algorithm,
+    snapshot_from_arrays,
+)
+
+
+def snapshot_table(snapshot):
+    return tensor_table(snapshot_arrays(snapshot))
+
+
+def snapshot_from_table(like, table, where):
+    return snapshot_from_arrays(like, tensors(table, where), where)
+
 
 B = 16
 
@@ -198,7 +213,7 @@ def ppo_pendulum_filtered(ray_session):
     """PPO whose env runner normalises observations with RLlib's MeanStdFilter (stats from one iteration)."""
     from ray.rllib.algorithms.ppo import PPOConfig
 
-    from pifuzz_rllib.training import mean_std_filter
+    from pifuzz_rllib.rllib.algo_config import mean_std_filter
 
     algo = _build(PPOConfig, "Pendulum-v1", env_to_module_connector=mean_std_filter)
     algo.train()
@@ -272,8 +287,9 @@ def test_an_unknown_observation_connector_is_refused(ray_session):
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.connectors.env_to_module import FlattenObservations
 
-    algo = _build(PPOConfig, "CartPole-v1",
-                  env_to_module_connector=lambda env, spaces=None, device=None: FlattenObservations())
+    algo = _build(
+        PPOConfig, "CartPole-v1", env_to_module_connector=lambda env, spaces=None, device=None: FlattenObservations()
+    )
     try:
         with pytest.raises(PifuzzError, match="FlattenObservations.*not supported"):
             snapshot_from_algorithm(algo)
@@ -289,7 +305,7 @@ def test_a_snapshot_on_disk_acts_as_the_live_one(request, tmp_path, name):
     write_parquet(tmp_path / "s.parquet", snapshot_table(live))
     like = _zeroed(live)  # a snapshot of the same module and filter, with other values
     assert any(not np.array_equal(like.state[k], live.state[k]) for k in live.state)
-    read = snapshot_from_table(like, read_parquet(tmp_path / "s.parquet", SNAPSHOT_SCHEMA), "s.parquet")
+    read = snapshot_from_table(like, read_parquet(tmp_path / "s.parquet", TENSOR_SCHEMA), "s.parquet")
     assert read.state.keys() == live.state.keys()
     assert all(np.array_equal(read.state[k], live.state[k]) for k in live.state)
     assert read.obs_filter == live.obs_filter  # RLlib's running stats, encoded back as RLlib encodes them
@@ -304,9 +320,16 @@ def _zeroed(snapshot):
     """``snapshot`` with zero weights and zero filter stats."""
     from ray.rllib.utils.filter import _deserialize_ndarray, _serialize_ndarray
 
-    obs_filter = snapshot.obs_filter and {**snapshot.obs_filter, "running_stats": [
-        {k: 0 if k.startswith("num") else _serialize_ndarray(np.zeros_like(_deserialize_ndarray(v)))
-         for k, v in stat.items()} for stat in snapshot.obs_filter["running_stats"]]}
+    obs_filter = snapshot.obs_filter and {
+        **snapshot.obs_filter,
+        "running_stats": [
+            {
+                k: 0 if k.startswith("num") else _serialize_ndarray(np.zeros_like(_deserialize_ndarray(v)))
+                for k, v in stat.items()
+            }
+            for stat in snapshot.obs_filter["running_stats"]
+        ],
+    }
     state = {k: np.zeros_like(v) for k, v in snapshot.state.items()}
     return dataclasses.replace(snapshot, state=state, obs_filter=obs_filter)
 
@@ -324,4 +347,4 @@ def test_a_snapshot_of_another_module_is_refused_in_one_line(ppo_cartpole, dqn_c
     for dtype in ("|O", "no such dtype"):
         rows[0]["dtype"] = dtype
         with pytest.raises(PifuzzError, match="only numeric arrays are read"):
-            snapshot_from_table(snapshot_from_algorithm(ppo_cartpole), pa.Table.from_pylist(rows, SNAPSHOT_SCHEMA), "s")
+            snapshot_from_table(snapshot_from_algorithm(ppo_cartpole), pa.Table.from_pylist(rows, TENSOR_SCHEMA), "s")

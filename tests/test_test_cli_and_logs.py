@@ -7,15 +7,15 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from pifuzz_rllib import domains
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
-from pifuzz_rllib.config import FuzzConfig
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzzer import fuzz
-from pifuzz_rllib.pool import write_pool
-from pifuzz_rllib.results import TestRecord, append_record, read_log
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.config import FuzzConfig
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.io.pool import write_pool
+from pifuzz_rllib.io.results import TestRecord, read_log, write_log
 
-GOTO_POLICIES = '''
+GOTO_POLICIES = """
 import numpy as np
 
 def forward(obs):
@@ -29,7 +29,7 @@ def out_of_range(obs):
 
 def crashes(obs):
     raise ValueError("no such layer")
-'''
+"""
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +47,23 @@ def policies(tmp_path_factory) -> Path:
 
 
 def run_test(capsys, pool, policy, out, *extra) -> tuple[int, str, str]:
-    code = main(["test", "--pool", str(pool), "--policy", policy, "--runs", "2", "--workers", "2",
-                 "--out", str(out), "--quiet", *extra])
+    code = main(
+        [
+            "test",
+            "--pool",
+            str(pool),
+            "--policy",
+            policy,
+            "--runs",
+            "2",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--quiet",
+            *extra,
+        ]
+    )
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 
@@ -84,10 +99,13 @@ def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, g
     assert all(r["bug"] == r["bug_outcome"] for r in rows)
 
 
-@pytest.mark.parametrize("policy, fragment", [
-    ("out_of_range", "do not fit the action space Discrete(7)"),
-    ("crashes", "raised ValueError: no such layer"),
-])
+@pytest.mark.parametrize(
+    "policy, fragment",
+    [
+        ("out_of_range", "do not fit the action space Discrete(7)"),
+        ("crashes", "raised ValueError: no such layer"),
+    ],
+)
 def test_a_bad_policy_is_named_in_one_line(ray_session, capsys, goto_pool, policies, tmp_path, policy, fragment):
     code, _, err = run_test(capsys, goto_pool, f"{policies}:{policy}", tmp_path / "r.parquet")
     assert code == EXIT_BAD_INPUT
@@ -101,8 +119,19 @@ def test_a_missing_checkpoint_is_named(ray_session, capsys, goto_pool, tmp_path)
 
 
 def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
-    code = main(["test", "--pool", str(goto_pool), "--policy", f"{policies}:forward", "--runs", "0",
-                 "--out", str(tmp_path / "r.parquet")])
+    code = main(
+        [
+            "test",
+            "--pool",
+            str(goto_pool),
+            "--policy",
+            f"{policies}:forward",
+            "--runs",
+            "0",
+            "--out",
+            str(tmp_path / "r.parquet"),
+        ]
+    )
     assert code == EXIT_BAD_INPUT
     assert "oracle.runs: Input should be greater than or equal to 1" in capsys.readouterr().err
 
@@ -111,23 +140,31 @@ def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
 
 
 def record(test: int) -> TestRecord:
-    return TestRecord(test=test, iteration=10 * test, env_steps=4000 * test, expected_reward=1.5, reset_success=0.25,
-                      bugs=2, bug_pair_ids=[3, 8],
-                      bug_pair_ids_by_verdict={"return": [3, 8], "return_solved": [8], "outcome": []},
-                      runs=40, oracle_env_steps=900, wall_time=2.5)
+    return TestRecord(
+        test=test,
+        iteration=10 * test,
+        env_steps=4000 * test,
+        expected_reward=1.5,
+        reset_success=0.25,
+        bugs=2,
+        bug_pair_ids=[3, 8],
+        bug_pair_ids_by_verdict={"return": [3, 8], "return_solved": [8], "outcome": []},
+        runs=40,
+        oracle_env_steps=900,
+        wall_time=2.5,
+    )
 
 
-def test_records_append_to_the_log_in_order(tmp_path):
+def test_records_read_back_from_the_log_in_order(tmp_path):
     d, log = domains.get("goto-object"), tmp_path / "tests.parquet"
-    for k in range(3):
-        append_record(log, d, record(k))
+    write_log(log, d, [record(k) for k in range(3)])
     assert read_log(log, d) == [record(0), record(1), record(2)]
     assert pq.read_table(log).schema.metadata[b"pifuzz.kind"] == b"test-log"
 
 
 def test_a_log_of_another_domain_is_refused(tmp_path):
     log = tmp_path / "tests.parquet"
-    append_record(log, domains.get("goto-object"), record(0))
+    write_log(log, domains.get("goto-object"), [record(0)])
     with pytest.raises(PifuzzError, match="test-log of domain 'goto-object'"):
         read_log(log, domains.get("lunar-lander"))
 

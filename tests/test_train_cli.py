@@ -10,13 +10,13 @@ import pytest
 import yaml
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
-from pifuzz_rllib.config import load_config
-from pifuzz_rllib.errors import PifuzzError
-from pifuzz_rllib.fuzz_workers import fuzz_on_workers
-from pifuzz_rllib.pool import read_pool
-from pifuzz_rllib.results import read_log
-from pifuzz_rllib.rllib_policy import load_checkpoint
-from pifuzz_rllib.training import train_log_run
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
+from pifuzz_rllib.io.pool import read_pool
+from pifuzz_rllib.io.results import read_log
+from pifuzz_rllib.io.runs import tensor_table, train_log_run
+from pifuzz_rllib.rllib.policy import load_checkpoint
 
 CONFIGS = Path("configs")
 CONFIG = CONFIGS / "dynamic-obstacles.yaml"
@@ -64,19 +64,24 @@ def test_an_override_below_a_value_is_refused_in_one_line():
 
 
 def test_a_config_without_a_train_section_is_refused(capsys, tmp_path):
-    err = one_line_error(capsys, ["train", "--config", str(write_config(tmp_path, train=None)), "--out",
-                                  str(tmp_path / "run")])
+    err = one_line_error(
+        capsys, ["train", "--config", str(write_config(tmp_path, train=None)), "--out", str(tmp_path / "run")]
+    )
     assert "no train section" in err
 
 
-@pytest.mark.parametrize("key, value, fragment", [
-    ("train.model", {"fcnet_hidden": [8]}, "unknown RLlib model option"),
-    ("train.alpha", 1.5, "train.alpha"),
-    ("train.algorithm", "SAC", "train.algorithm"),
-])
+@pytest.mark.parametrize(
+    "key, value, fragment",
+    [
+        ("train.model", {"fcnet_hidden": [8]}, "unknown RLlib model option"),
+        ("train.alpha", 1.5, "train.alpha"),
+        ("train.algorithm", "SAC", "train.algorithm"),
+    ],
+)
 def test_bad_train_settings_are_named(capsys, tmp_path, key, value, fragment):
-    err = one_line_error(capsys, ["train", "--config", str(write_config(tmp_path, **{key: value})), "--out",
-                                  str(tmp_path / "run")])
+    err = one_line_error(
+        capsys, ["train", "--config", str(write_config(tmp_path, **{key: value})), "--out", str(tmp_path / "run")]
+    )
     assert fragment in err
 
 
@@ -86,7 +91,7 @@ def test_resume_without_a_checkpoint_is_refused(ray_session, capsys, tmp_path):
 
 
 def test_an_unknown_hyperparameter_is_named_before_anything_starts(ray_session, tmp_path):
-    from pifuzz_rllib.training import algorithm_config
+    from pifuzz_rllib.rllib.algo_config import algorithm_config
 
     config = load_config(CONFIG, **{"train.hyperparameters.learning_rate": 0.1})
     with pytest.raises(PifuzzError, match="train.hyperparameters"):
@@ -96,7 +101,7 @@ def test_an_unknown_hyperparameter_is_named_before_anything_starts(ray_session, 
 @pytest.mark.parametrize("name", ["dynamic-obstacles", "goto-object"])
 def test_sampling_waits_for_slow_runners(name):
     """RLlib's 60 s sample timeout drops a slow runner's batch: the iteration would train on fewer steps."""
-    from pifuzz_rllib.training import algorithm_config
+    from pifuzz_rllib.rllib.algo_config import algorithm_config
 
     config = algorithm_config(load_config(CONFIGS / f"{name}.yaml"), f"pifuzz-{name}")
     assert config.sample_timeout_s is None
@@ -112,14 +117,34 @@ def test_a_run_folder_with_checkpoints_is_not_overwritten(capsys, tmp_path):
 
 
 def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
-    config = write_config(tmp_path, **{
-        "train.envs_per_env_runner": 2, "oracle.runs": 2, "oracle.reset_episodes": 2, "oracle.workers": 1,
-        "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
-    })
+    config = write_config(
+        tmp_path,
+        **{
+            "train.envs_per_env_runner": 2,
+            "oracle.runs": 2,
+            "oracle.reset_episodes": 2,
+            "oracle.workers": 1,
+            "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
+        },
+    )
     pool, out = tmp_path / "pool.parquet", tmp_path / "run"
     assert main(["fuzz", "--config", str(config), "--pairs", "20", "--out", str(pool), "--quiet"]) == 0
-    argv = ["train", "--config", str(config), "--mode", "guided", "--iterations", "2", "--test-frequency", "0.5",
-            "--pool", str(pool), "--out", str(out), "--quiet"]
+    argv = [
+        "train",
+        "--config",
+        str(config),
+        "--mode",
+        "guided",
+        "--iterations",
+        "2",
+        "--test-frequency",
+        "0.5",
+        "--pool",
+        str(pool),
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(argv) == 0
     assert "2 iterations" in capsys.readouterr().out
     for name in ("config.yaml", "train-log.parquet", "test-log.parquet", "bugs.parquet"):
@@ -135,10 +160,38 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
     assert row.startswith("| dynamic-obstacles | guided | 0 | 2 (") and len(tests) == 2
     assert f"| {tests[-1].expected_reward:.2f} |" in row and f"| {tests[0].bugs}, {tests[1].bugs} |" in row
 
+    # pifuzz score on the run folder: its newest checkpoint, on the seeds of the last test's expected reward
+    assert main(["score", str(out), "--episodes", "2"]) == 0
+    scored = capsys.readouterr().out
+    assert (
+        f"2 episodes from dynamic-obstacles resets (seed 0, greedy actions): return {tests[-1].expected_reward:.2f} "
+        in scored
+        and "success" in scored
+    )
+
     # The run's checkpoint as the fuzzer's policy: on two workers, the pool its weights give.
     checkpoint, fuzzed = out / "checkpoints" / "iteration_000002", tmp_path / "policy-pool.parquet"
-    assert main(["fuzz", "--config", str(config), "--pairs", "6", "--seed", "3", "--workers", "2",
-                 "--policy", str(checkpoint), "--out", str(fuzzed), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "fuzz",
+                "--config",
+                str(config),
+                "--pairs",
+                "6",
+                "--seed",
+                "3",
+                "--workers",
+                "2",
+                "--policy",
+                str(checkpoint),
+                "--out",
+                str(fuzzed),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     domain = load_config(config).domain.build()
     env = domain.make_env()
     snapshot = load_checkpoint(checkpoint, env.observation_space, env.action_space)
@@ -151,32 +204,57 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
 
 def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tmp_path):
     """``train.mean_std_filter``: the runners normalise observations; the oracle and checkpoints carry the stats."""
-    from pifuzz_rllib.rllib_policy import snapshot_table
+    from pifuzz_rllib.rllib.policy import snapshot_arrays
 
-    config = write_config(tmp_path, **{
-        "train.mean_std_filter": True, "train.envs_per_env_runner": 2, "oracle.runs": 2,
-        "oracle.reset_episodes": 2, "oracle.workers": 1,
-        "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
-    })
+    config = write_config(
+        tmp_path,
+        **{
+            "train.mean_std_filter": True,
+            "train.envs_per_env_runner": 2,
+            "oracle.runs": 2,
+            "oracle.reset_episodes": 2,
+            "oracle.workers": 1,
+            "train.hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
+        },
+    )
     pool, out = tmp_path / "pool.parquet", tmp_path / "run"
     assert main(["fuzz", "--config", str(config), "--pairs", "10", "--out", str(pool), "--quiet"]) == 0
-    assert main(["train", "--config", str(config), "--iterations", "2", "--test-frequency", "0.5",
-                 "--pool", str(pool), "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                str(config),
+                "--iterations",
+                "2",
+                "--test-frequency",
+                "0.5",
+                "--pool",
+                str(pool),
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert len(read_log(out / "test-log.parquet", load_config(config).domain.build())) == 2
     env = load_config(config).domain.build().make_env()
-    snapshot = load_checkpoint(out / "checkpoints" / "iteration_000002" / "algorithm",
-                               env.observation_space, env.action_space)
+    snapshot = load_checkpoint(
+        out / "checkpoints" / "iteration_000002" / "algorithm", env.observation_space, env.action_space
+    )
     assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 512  # both iterations' observations
     # The run's checkpoint folder itself names the policy too: the same module, weights and filter stats.
     run_checkpoint = load_checkpoint(out / "checkpoints" / "iteration_000002", env.observation_space, env.action_space)
-    assert snapshot_table(run_checkpoint).equals(snapshot_table(snapshot))
+    assert tensor_table(snapshot_arrays(run_checkpoint)).equals(tensor_table(snapshot_arrays(snapshot)))
     assert run_checkpoint.spec == snapshot.spec and run_checkpoint.obs_filter == snapshot.obs_filter
 
     # It is read from the typed files: without RLlib's (pickled) Algorithm checkpoint, the same policy.
     typed = tmp_path / "typed"
     shutil.copytree(out / "checkpoints" / "iteration_000002", typed, ignore=shutil.ignore_patterns("algorithm"))
     alone = load_checkpoint(typed, env.observation_space, env.action_space)
-    assert snapshot_table(alone).equals(snapshot_table(snapshot)) and alone.spec == snapshot.spec
+    assert tensor_table(snapshot_arrays(alone)).equals(tensor_table(snapshot_arrays(snapshot)))
+    assert alone.spec == snapshot.spec
     assert alone.obs_filter == snapshot.obs_filter
 
     # Rows that do not fit the module the config builds are refused in one line, and left as they were.

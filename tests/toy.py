@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 
-from pifuzz_rllib.domains.base import RNG_TYPE, SUCCESS, TIMEOUT, Domain, rng_from_record, rng_record
+from pifuzz_rllib.core.domains.base import RNG_TYPE, SUCCESS, TIMEOUT, Domain, rng_from_record, rng_record
 
 GOAL, LIMIT = 10, 30
 

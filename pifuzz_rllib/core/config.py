@@ -1,0 +1,229 @@
+"""One config object per run, loaded from ``configs/<domain>.yaml`` and validated.
+
+Unknown keys and out-of-range values are errors that name the file and key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict, Field
+
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.oracle import OracleSettings
+
+SHIPPED = "pifuzz_rllib.configs"  # configs/ at the top of the repository, shipped as this package's data
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class DomainConfig(_Strict):
+    name: str = Field(description="registered domain name, see `pifuzz_rllib.core.domains.names()`")
+    options: dict[str, Any] = Field(default_factory=dict, description="the domain's dataclass fields")
+
+    @pydantic.field_validator("name")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        if name not in domains.names():
+            raise ValueError(f"unknown domain {name!r}; known domains: {', '.join(domains.names())}")
+        return name
+
+    @pydantic.model_validator(mode="after")
+    def _options_fit(self) -> DomainConfig:
+        cls = domains.domain_class(self.name)
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(self.options) - fields)
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown} for domain {self.name!r}; known: {sorted(fields)}")
+        pydantic.TypeAdapter(cls).validate_python(self.options)
+        return self
+
+    def build(self) -> domains.Domain:
+        return domains.get(self.name, **self.options)
+
+
+class FuzzConfig(_Strict):
+    """π-fuzz's settings (Eniser et al. 2022)."""
+
+    pairs: int = Field(gt=0, description="pool size |D|: pairs (s', s) to find")
+    ct: float = Field(ge=0, description="CT: keep a state if its obs is farther than this (L2) from every pool state")
+    fmb: int = Field(ge=2, description="FMB: a mutation takes between 1 and FMB-1 actions")
+    p_seed: float = Field(0.8, ge=0, le=1, description="probability to mutate a pool seed, not a fresh reset state")
+    p_policy: float = Field(0.2, ge=0, le=1, description="probability that a mutation action is the policy's")
+    workers: int = Field(1, ge=1, description="fuzzer runs in parallel on Ray; the pool is their union")
+    guard: bool = Field(
+        False,
+        description="keep only states that pass the domain's π-fuzz guard (lunar-lander: "
+        "the lander at least H/6 above the pad)",
+    )
+    solvable_by: str | None = Field(
+        None,
+        description="keep only states from which this reference policy (MODULE:FUNCTION or checkpoint) "
+        "succeeds in at least one of solvable_runs runs",
+    )
+    solvable_runs: int = Field(3, ge=1, description="M: runs of the solvable_by policy per candidate state")
+    stall_iterations: int = Field(
+        500_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
+    )
+
+
+class OracleConfig(_Strict):
+    """The test oracle and its Ray workers."""
+
+    runs: int = Field(5, ge=1, description="N: paired runs from s and s' per pair")
+    discount: float = Field(1.0, gt=0, le=1, description="γ of the return; 1: undiscounted")
+    greedy: bool = Field(True, description="greedy actions (argmax / mean), or sampled ones")
+    early_exit: bool = Field(True, description="stop a pair at its first run by which every verdict is settled")
+    verdict: Literal["return", "return_solved", "outcome"] = Field(
+        "return",
+        description="the verdict that counts (the bugs of a test, and what enters C): the paper's "
+        "r(τ'_i) < r(τ_i) for all i; that and every run from s solved; or success from s and not from s'",
+    )
+    batch: int = Field(64, ge=2, description="live episodes per worker, stepped in lockstep")
+    workers: int | None = Field(
+        None, ge=1, description="K oracle workers; default: as many as the free CPUs of the cluster hold"
+    )
+    num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
+    resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
+    reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
+
+    def settings(self, seed: int) -> OracleSettings:
+        return OracleSettings(
+            runs=self.runs,
+            seed=seed,
+            discount=self.discount,
+            greedy=self.greedy,
+            early_exit=self.early_exit,
+            batch=self.batch,
+            verdict=self.verdict,
+        )
+
+
+class EgoAttentionConfig(_Strict):
+    """An ego-attention encoder over highway-env's Kinematics rows (``pifuzz_rllib.rllib.attention``)."""
+
+    features: int = Field(gt=0, description="features per vehicle row; the first must be highway-env's presence")
+    embed: int = Field(64, gt=0, description="embedding and attention width (rl-agents: 64)")
+    heads: int = Field(2, gt=0, description="attention heads (rl-agents: 2)")
+
+    @pydantic.model_validator(mode="after")
+    def _heads_divide_embed(self):
+        if self.embed % self.heads:
+            raise ValueError(f"embed {self.embed} is not a multiple of heads {self.heads}")
+        return self
+
+
+class TrainConfig(_Strict):
+    """Testing-guided training (the paper's Algorithm 1) on an RLlib learner."""
+
+    algorithm: Literal["PPO", "DQN"] = Field(description="the RLlib algorithm (paper: DQN for goto-object, else PPO)")
+    iterations: int = Field(gt=0, description="L: training iterations of the run")
+    test_frequency: float = Field(0.02, gt=0, le=1, description="f: test the policy every L·f iterations")
+    alpha: float = Field(0.5, ge=0, le=1, description="α of p* = α(1 − Δ) (paper: 0.5; 0.35 for goto-object)")
+    window: int = Field(100, ge=2, description="k: p* uses the returns of the last k ordinary-start episodes")
+    pstar_normalisation: Literal["paper", "max_abs"] = Field(
+        "paper", description="M of r̂ = r / M in p*: the paper's max r, or max |r| (see pifuzz_rllib.core.pstar)"
+    )
+    starts_batch: int = Field(
+        256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration"
+    )
+    checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints (and at the end)")
+    env_runners: int = Field(1, ge=0, description="RLlib env runners (0: sample on the driver)")
+    envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
+    model: dict[str, Any] = Field(
+        default_factory=dict,
+        description="RLlib DefaultModelConfig fields, e.g. fcnet_hiddens (checked by rllib.algo_config.check_model)",
+    )
+    mean_std_filter: bool = Field(False, description="normalise observations with RLlib's MeanStdFilter connector")
+    ego_attention: EgoAttentionConfig | None = Field(None, description="the encoders: ego-attention, not an MLP")
+    hyperparameters: dict[str, Any] = Field(default_factory=dict, description="AlgorithmConfig.training() arguments")
+    pool: str | None = Field(None, description="pair pool D (Parquet); none: fuzz one before training")
+
+    @property
+    def test_every(self) -> int:
+        """L·f rounded, at least 1: the iterations between two tests."""
+        return max(1, round(self.iterations * self.test_frequency))
+
+
+class RunConfig(_Strict):
+    domain: DomainConfig
+    fuzz: FuzzConfig
+    oracle: OracleConfig = Field(default_factory=OracleConfig)
+    train: TrainConfig | None = None
+    seed: int = Field(0, ge=0, description="seeds everything in the run")
+
+    @pydantic.model_validator(mode="after")
+    def _guard_exists(self) -> RunConfig:
+        if self.fuzz.guard and not domains.domain_class(self.domain.name).has_guard:
+            raise ValueError(f"fuzz.guard: domain {self.domain.name!r} has no π-fuzz guard")
+        return self
+
+
+def _where(loc: tuple) -> str:
+    return ".".join(str(p) for p in loc) or "(top level)"
+
+
+def shipped_configs() -> list[str]:
+    """The names of the configs that ship with the package (``configs/<name>.yaml``)."""
+    return sorted(f.name.removesuffix(".yaml") for f in resources.files(SHIPPED).iterdir() if f.name.endswith(".yaml"))
+
+
+def config_text(spec: str | Path) -> str:
+    """The text of the config at the path ``spec``, or of the shipped config named ``spec`` (``lunar-lander``)."""
+    path = Path(spec)
+    if not path.exists() and not path.suffix and path.name == str(spec):
+        shipped = resources.files(SHIPPED) / f"{spec}.yaml"
+        if shipped.is_file():
+            return shipped.read_text()
+        raise PifuzzError(f"{spec}: no such config file, nor a shipped config ({', '.join(shipped_configs())})")
+    return path.read_text()
+
+
+def load_config(path: str | Path, **overrides: Any) -> RunConfig:
+    """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
+    ``{"fuzz.pairs": 10}``."""
+    try:
+        raw = yaml.safe_load(config_text(path))
+    except FileNotFoundError:
+        raise PifuzzError(f"{path}: config file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise PifuzzError(f"{path}: cannot read config: {e}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark else ""
+        raise PifuzzError(f"{path}: not valid YAML{at}") from None
+    if not isinstance(raw, dict):
+        raise PifuzzError(f"{path}: a config must be a YAML mapping")
+    for dotted, value in overrides.items():
+        node = raw
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
+        node[leaf] = value
+    return validate(RunConfig, raw, str(path))
+
+
+def validate(model: type[BaseModel], raw: dict, where: str):
+    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key."""
+    try:
+        return model.model_validate(raw)
+    except pydantic.ValidationError as e:
+        err = e.errors()[0]
+        got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
+        msg = err["msg"].removeprefix("Value error, ")
+        raise PifuzzError(f"{where}: {_where(err['loc'])}: {msg}{got}") from None
+
+
+def to_yaml(config: RunConfig) -> str:
+    """The fully resolved config, as written next to a run's outputs."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
