@@ -13,9 +13,11 @@ The seed pool starts from one reset state. Each iteration:
    and a reference policy succeeds from it in at least one of M runs
    (``fuzz.solvable_by``: a state nobody can solve cannot show a bug).
 
-A kept state s joins the seed pool and becomes the pair (relax(s), s); a
-dropped one does neither. Everything draws from one generator seeded by
-``seed``, so the same seed gives the same pool.
+A novel, relaxable state s joins the seed pool; if it passes the filters of
+step 5 it also becomes the pair (relax(s), s). So the filters choose which of
+π-fuzz's states become pairs without changing where π-fuzz explores.
+Everything draws from one generator seeded by ``seed``, so the same seed gives
+the same pool.
 """
 
 from __future__ import annotations
@@ -150,14 +152,15 @@ def fuzz(
         if novelty(obs, seeds.obs) <= settings.ct:
             n.not_novel += 1
             continue
-        if settings.guard and not domain.guard(env):
-            n.guarded += 1
-            continue
         state = domain.snapshot(env)
         try:
             relaxed = domain.relax(state, rng)
         except NotRelaxable:
             n.not_relaxable += 1
+            continue
+        seeds.add(state, obs)  # the filters below choose the pairs; exploration stays π-fuzz's
+        if settings.guard and not domain.guard(env):
+            n.guarded += 1
             continue
         if checker is not None:
             seeds_m = [run_seed(seed, n.iterations, i) for i in range(settings.solvable_runs)]
@@ -166,7 +169,6 @@ def fuzz(
             if not ok:
                 n.not_solvable += 1
                 continue
-        seeds.add(state, obs)
         last_found = n.iterations
         s.append(state)
         s_relaxed.append(relaxed)
