@@ -331,6 +331,8 @@ def _summary(args: argparse.Namespace) -> None:
         raise PifuzzError(f"--intervals must be at least 1, got {args.intervals}")
     span = None if args.reward_range is None else checked_span(args.reward_range)
     runs = [summarise(folder) for folder in run_folders(args.runs)]
+    if args.verdict is not None:
+        runs = [r.under(args.verdict) for r in runs]
     print(markdown_table(runs))
     if has_rewards(runs):
         print(f"\n{interval_table(runs, args.intervals, span)}")
@@ -429,6 +431,17 @@ def _score(args: argparse.Namespace) -> None:
         f"{'sampled' if args.stochastic else 'greedy'} actions): return {np.mean(returns):.2f} ± {sem:.2f} (sem), "
         + ", ".join(f"{outcomes.count(o)} {o}" for o in OUTCOMES)
         + f", {steps / len(returns):.1f} steps each"
+    )
+
+
+def _results(args: argparse.Namespace) -> None:
+    from pifuzz_rllib.study import regenerate
+
+    stale = regenerate(Path(args.results), check=args.check)
+    if args.check and stale:
+        raise PifuzzError(f"{args.results}/RESULTS.md does not match its logs in: {', '.join(stale)}")
+    print(
+        f"{args.results}/RESULTS.md " + ("matches its logs" if args.check else "and figures regenerated from the logs")
     )
 
 
@@ -569,6 +582,11 @@ def parser() -> argparse.ArgumentParser:
         help="the intervals span [LOW, HIGH] (default: all expected rewards); policies outside "
         "are left out, and counted",
     )
+    s.add_argument(
+        "--verdict",
+        choices=["return", "return_solved", "outcome"],
+        help="count bugs under this verdict (default: each run's own oracle.verdict; tests record all)",
+    )
     s.set_defaults(run=_summary)
 
     y = sub.add_parser("replay", help="render the runs of a policy from s and from s' of one pair, side by side")
@@ -595,6 +613,11 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--config", help="run config naming the domain (default: the checkpoint's own config.yaml)")
     c.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
     c.set_defaults(run=_score)
+
+    o = sub.add_parser("results", help="regenerate RESULTS.md's tables and the figures of a study from its run logs")
+    o.add_argument("results", help="a study folder (results/): <domain>/study.yaml and the runs' logs")
+    o.add_argument("--check", action="store_true", help="write nothing; fail if RESULTS.md differs from the logs")
+    o.set_defaults(run=_results)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
     info = pool.add_parser("info", help="print a pool's domain, pair count and schema version")

@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.oracle import VERDICTS
 from pifuzz_rllib.io.atomic import atomic_path
 from pifuzz_rllib.io.results import read_log
 from pifuzz_rllib.io.runs import MODES, TEST_LOG, TRAIN_LOG, read_train_log, train_log_run
@@ -44,7 +45,15 @@ class RunSummary:
     c_total: int
     seconds: float
     rewards: tuple[float, ...]  # expected reward of each tested policy, in test order
-    bugs: tuple[int, ...]  # bug count of each tested policy
+    bugs: tuple[int, ...]  # bug count of each tested policy, under ``verdict``
+    verdict: str  # the verdict ``bugs`` counts under (the run's own ``oracle.verdict`` unless re-read)
+    bug_ids: tuple[dict[str, tuple[int, ...]], ...]  # per test: the bug pair ids under every verdict
+
+    def under(self, verdict: str) -> RunSummary:
+        """The same run with its bug counts read under ``verdict`` (every test records all of them)."""
+        if verdict not in VERDICTS:
+            raise PifuzzError(f"verdict must be one of {', '.join(VERDICTS)}, got {verdict!r}")
+        return dataclasses.replace(self, verdict=verdict, bugs=tuple(len(t[verdict]) for t in self.bug_ids))
 
 
 def run_folders(paths: Iterable[str | Path]) -> list[Path]:
@@ -85,6 +94,8 @@ def summarise(folder: Path) -> RunSummary:
         seconds=sum(r["seconds"] for r in rows),
         rewards=tuple(t.expected_reward for t in tests),
         bugs=tuple(t.bugs for t in tests),
+        verdict=run.oracle.verdict,
+        bug_ids=tuple({v: tuple(ids) for v, ids in t.bug_pair_ids_by_verdict.items()} for t in tests),
     )
 
 

@@ -1,0 +1,327 @@
+"""The committed comparison of guided against standard training: tables and figures regenerated from run logs.
+
+A study folder (``results/``) holds one folder per domain with a ``study.yaml`` (the pool's SHA-256 and
+command, the machine, and per run its folder, command, commit, date and wall time) and the run folders'
+logs (``config.yaml``, ``train-log.parquet``, ``test-log.parquet``). ``RESULTS.md`` interleaves prose with
+generated blocks::
+
+    <!-- generated: lunar-lander/final -->
+    | mode | runs | ... |
+    <!-- end -->
+
+``regenerate`` recomputes every block and figure from the logs and writes them; with ``check`` it writes
+nothing and returns the blocks whose text no longer matches the logs (what CI runs).
+
+Per run, under a verdict: the **final** policy is the last test's; its expected reward and bug count are the
+run's final return and final bugs. The **fix rate** is, of all bug states any test of the run found, the share
+the final policy no longer fails (NaN if no test found one). Between modes: mean ± SD over seeds, the
+difference of the means with Welch's 95% confidence interval, and the two-sided Mann-Whitney U test.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pydantic
+import yaml
+from matplotlib.figure import Figure
+from scipy import stats
+
+from pifuzz_rllib.core.config import validate
+from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.io.atomic import atomic_path, write_text
+from pifuzz_rllib.report import RunSummary, by_mode, interval_labels, reward_edges, summarise
+
+BLOCK = re.compile(r"<!-- generated: (?P<name>[\w./-]+) -->\n(?P<body>.*?)<!-- end -->", re.DOTALL)
+
+
+class StudyRun(pydantic.BaseModel):
+    model_config = pydantic.ConfigDict(extra="forbid")
+    folder: str  # relative to the domain's folder
+    command: str
+    commit: str
+    date: str
+    wall_seconds: float
+
+
+class Study(pydantic.BaseModel):
+    """``results/<domain>/study.yaml``."""
+
+    model_config = pydantic.ConfigDict(extra="forbid")
+    domain: str
+    pool: str  # the pool's file name where it was made (not committed)
+    pool_sha256: str
+    pool_command: str
+    machine: str
+    verdicts: list[str]  # the readings of the figures and tables, the run's own verdict first
+    intervals: int = 5
+    reward_range: tuple[float, float] | None = None
+    runs: list[StudyRun]
+
+
+def load_study(folder: Path) -> tuple[Study, list[RunSummary]]:
+    path = folder / "study.yaml"
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise PifuzzError(f"{path}: cannot read the study: {' '.join(str(e).split())}") from None
+    study = validate(Study, raw, str(path))
+    runs = [summarise(folder / r.folder) for r in study.runs]
+    if {r.domain for r in runs} != {study.domain}:
+        raise PifuzzError(f"{path}: the runs are of {sorted({r.domain for r in runs})}, not {study.domain!r}")
+    return study, runs
+
+
+# -- per run and between modes (pure) ----------------------------------------------------
+
+
+def fix_rate(run: RunSummary, verdict: str) -> float:
+    """Of all bug states any test of ``run`` found under ``verdict``, the share its final policy no longer fails."""
+    if not run.bug_ids:
+        return math.nan
+    found = set().union(*(t[verdict] for t in run.bug_ids))
+    if not found:
+        return math.nan
+    return len(found - set(run.bug_ids[-1][verdict])) / len(found)
+
+
+def final(run: RunSummary, verdict: str) -> tuple[float, int]:
+    """(expected reward, bugs under ``verdict``) of the run's last test."""
+    if not run.bug_ids:
+        raise PifuzzError(f"{run.path}: the run has no test")
+    return run.rewards[-1], len(run.bug_ids[-1][verdict])
+
+
+def mean_sd(values: list[float]) -> str:
+    values = [v for v in values if math.isfinite(v)]
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return f"{values[0]:.2f}"
+    return f"{np.mean(values):.2f} ± {np.std(values, ddof=1):.2f}"
+
+
+def welch_ci(a: list[float], b: list[float], level: float = 0.95) -> tuple[float, float, float]:
+    """mean(a) − mean(b) and its Welch-Satterthwaite confidence interval."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    diff = float(a.mean() - b.mean())
+    if va + vb == 0:
+        return diff, diff, diff
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    half = float(stats.t.ppf(0.5 + level / 2, dof) * math.sqrt(va + vb))
+    return diff, diff - half, diff + half
+
+
+def mann_whitney(a: list[float], b: list[float]) -> float:
+    """The two-sided Mann-Whitney U test's p-value (exact for small samples without ties)."""
+    if len(set(a) | set(b)) == 1:
+        return 1.0
+    return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
+
+
+def comparison(guided: list[float], standard: list[float]) -> str:
+    """``difference [CI] (U test p)`` of guided − standard, or ``-`` with fewer than 2 runs in a mode."""
+    if len(guided) < 2 or len(standard) < 2:
+        return "-"
+    diff, low, high = welch_ci(guided, standard)
+    return f"{diff:+.2f} [{low:+.2f}, {high:+.2f}] (p = {mann_whitney(guided, standard):.2f})"
+
+
+# -- the generated blocks --------------------------------------------------------------
+
+
+def final_table(runs: list[RunSummary], verdicts: list[str]) -> str:
+    """Per mode: runs, final return, and per verdict the final bugs and the fix rate (mean ± SD over seeds);
+    then guided − standard with Welch's 95% CI and the U test's p."""
+    groups = by_mode(runs)
+    head = ["mode", "runs", "final return"]
+    for v in verdicts:
+        head += [f"final bugs ({v})", f"fix rate ({v})"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    values: dict[str, dict[str, list[float]]] = {}
+    for mode, group in groups.items():
+        row = {"final return": [final(r, verdicts[0])[0] for r in group]}
+        for v in verdicts:
+            row[f"final bugs ({v})"] = [float(final(r, v)[1]) for r in group]
+            row[f"fix rate ({v})"] = [fix_rate(r, v) for r in group]
+        values[mode] = row
+        lines.append(f"| {mode} | {len(group)} | " + " | ".join(mean_sd(row[k]) for k in head[2:]) + " |")
+    if {"guided", "standard"} <= set(values):
+        cells = []
+        for k in head[2:]:
+            g = [x for x in values["guided"][k] if math.isfinite(x)]
+            s = [x for x in values["standard"][k] if math.isfinite(x)]
+            cells.append(comparison(g, s))
+        lines.append("| guided − standard | | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def runs_table(study: Study, runs: list[RunSummary]) -> str:
+    """One row per run: seed, budget, final return and bugs under each reading."""
+    head = (
+        "| mode | seed | iterations (env steps) | wall s | final return | "
+        + " | ".join(f"final bugs ({v})" for v in study.verdicts)
+        + " | commit |"
+    )
+    lines = [head, "|---" * (6 + len(study.verdicts)) + "|"]
+    for meta, r in zip(study.runs, runs):
+        bugs = " | ".join(str(final(r, v)[1]) for v in study.verdicts)
+        lines.append(
+            f"| {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {meta.wall_seconds:.0f} "
+            f"| {final(r, study.verdicts[0])[0]:.2f} | {bugs} | {meta.commit} |"
+        )
+    return "\n".join(lines)
+
+
+def intervals_table(study: Study, runs: list[RunSummary], verdict: str) -> str:
+    """Fig. 1 and Fig. 2 as a table under ``verdict``: per expected-reward interval and mode, the policies
+    (every test is one) and the median and mean of their bug counts."""
+    read = [r.under(verdict) for r in runs]
+    edges = reward_edges((x for r in read for x in r.rewards), study.intervals, study.reward_range)
+    groups = by_mode(read)
+    head = "| expected reward | " + " | ".join(f"{m}: policies | {m}: median bugs | {m}: mean bugs" for m in groups)
+    lines = [head + " |", "|---" * (1 + 3 * len(groups)) + "|"]
+    cells = {m: interval_bugs(g, edges) for m, g in groups.items()}
+    for j, label in enumerate(interval_labels(edges)):
+        row = []
+        for m in groups:
+            bugs = cells[m][j]
+            row.append(f"{len(bugs)} | {np.median(bugs):.1f} | {np.mean(bugs):.2f}" if bugs else "0 | - | -")
+        lines.append(f"| {label} | " + " | ".join(row) + " |")
+    left_out = {m: sum(len(r.rewards) for r in g) - sum(len(b) for b in cells[m]) for m, g in groups.items()}
+    if any(left_out.values()):
+        lines.append("| outside, left out | " + " | ".join(f"{left_out[m]} | - | -" for m in groups) + " |")
+    return "\n".join(lines)
+
+
+def interval_bugs(runs: list[RunSummary], edges: np.ndarray) -> list[list[int]]:
+    """The bug counts of the policies in each interval [e_j, e_{j+1}) (the last one closed)."""
+    out: list[list[int]] = [[] for _ in range(len(edges) - 1)]
+    for r in runs:
+        for reward, bugs in zip(r.rewards, r.bugs):
+            if math.isfinite(reward) and edges[0] <= reward <= edges[-1]:
+                out[min(int(np.searchsorted(edges, reward, side="right")) - 1, len(out) - 1)].append(bugs)
+    return out
+
+
+def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
+    """Every generated block of one domain, by name."""
+    out = {f"{study.domain}/runs": runs_table(study, runs), f"{study.domain}/final": final_table(runs, study.verdicts)}
+    for v in study.verdicts:
+        out[f"{study.domain}/intervals-{v}"] = intervals_table(study, runs, v)
+    return out
+
+
+# -- figures -----------------------------------------------------------------------------
+
+
+def plot_intervals(study: Study, runs: list[RunSummary], verdict: str, path: Path) -> None:
+    """Fig. 1 (box plots of the bug counts per expected-reward interval, with every policy as a point) above
+    Fig. 2 (policies per interval), guided and standard side by side."""
+    read = [r.under(verdict) for r in runs]
+    edges = reward_edges((x for r in read for x in r.rewards), study.intervals, study.reward_range)
+    groups = by_mode(read)
+    fig = Figure(figsize=(8, 6.5))
+    bugs_ax, count_ax = fig.subplots(2, 1, sharex=True)
+    width = 0.8 / len(groups)
+    rng = np.random.default_rng(0)  # jitter of the points only
+    for k, (mode, group) in enumerate(groups.items()):
+        cells = interval_bugs(group, edges)
+        x = np.arange(len(cells)) + (k - (len(groups) - 1) / 2) * width
+        color = f"C{k}"
+        filled = [j for j, c in enumerate(cells) if c]
+        bugs_ax.boxplot(
+            [cells[j] for j in filled],
+            positions=x[filled],
+            widths=width * 0.8,
+            showfliers=False,
+            boxprops={"color": color},
+            medianprops={"color": color},
+            whiskerprops={"color": color},
+            capprops={"color": color},
+        )
+        for j in filled:
+            bugs_ax.scatter(
+                x[j] + rng.uniform(-width / 4, width / 4, len(cells[j])),
+                cells[j],
+                s=9,
+                color=color,
+                alpha=0.6,
+                label=f"{mode} ({len(group)} runs)" if j == filled[0] else None,
+            )
+        count_ax.bar(x, [len(c) for c in cells], width, color=color, label=mode)
+    bugs_ax.set(ylabel=f"bugs per policy ({verdict})", title=f"{study.domain}: bugs per expected-reward interval")
+    bugs_ax.legend()
+    count_ax.set(ylabel="policies", xlabel="expected reward of the policy (greedy, from resets)")
+    count_ax.set_xticks(np.arange(len(edges) - 1), interval_labels(edges), rotation=30, ha="right")
+    fig.tight_layout()
+    save(fig, path)
+
+
+def plot_fix_rates(study: Study, runs: list[RunSummary], path: Path) -> None:
+    """Per verdict and mode, each run's fix rate (points) and their mean (bar)."""
+    groups = by_mode(runs)
+    fig = Figure(figsize=(2.5 + 2 * len(study.verdicts), 4))
+    ax = fig.subplots()
+    width = 0.8 / len(groups)
+    for k, (mode, group) in enumerate(groups.items()):
+        for i, v in enumerate(study.verdicts):
+            rates = [x for x in (fix_rate(r, v) for r in group) if math.isfinite(x)]
+            x = i + (k - (len(groups) - 1) / 2) * width
+            ax.bar(x, np.mean(rates) if rates else 0, width, color=f"C{k}", alpha=0.5, label=mode if i == 0 else None)
+            ax.scatter([x] * len(rates), rates, color=f"C{k}", s=12)
+    ax.set_xticks(range(len(study.verdicts)), study.verdicts)
+    ax.set(ylim=(0, 1.05), ylabel="fix rate", title=f"{study.domain}: bug states the final policy no longer fails")
+    ax.legend()
+    fig.tight_layout()
+    save(fig, path)
+
+
+def save(fig: Figure, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})  # no version stamp: stable bytes
+
+
+# -- regenerate or check -----------------------------------------------------------------
+
+
+def studies(results: Path) -> list[Path]:
+    found = sorted(p.parent for p in results.glob("*/study.yaml"))
+    if not found:
+        raise PifuzzError(f"{results}: holds no <domain>/study.yaml")
+    return found
+
+
+def regenerate(results: Path, check: bool = False) -> list[str]:
+    """Recompute every generated block of ``results/RESULTS.md`` (and, unless ``check``, write the blocks and
+    the figures); returns the names of the blocks whose committed text differs from the logs."""
+    doc = results / "RESULTS.md"
+    text = doc.read_text() if doc.exists() else ""
+    fresh: dict[str, str] = {}
+    for folder in studies(results):
+        study, runs = load_study(folder)
+        fresh |= blocks(study, runs)
+        if not check:
+            for v in study.verdicts:
+                plot_intervals(study, runs, v, results / "figures" / f"{study.domain}-{v}.png")
+            plot_fix_rates(study, runs, results / "figures" / f"{study.domain}-fix-rate.png")
+    committed = {m["name"]: m["body"] for m in BLOCK.finditer(text)}
+    stale = sorted(n for n in fresh if committed.get(n, "").strip() != fresh[n].strip())
+    unknown = sorted(set(committed) - set(fresh))
+    if not check:
+
+        def put(m: re.Match) -> str:
+            name = m["name"]
+            return f"<!-- generated: {name} -->\n{fresh[name]}\n<!-- end -->" if name in fresh else m[0]
+
+        text = BLOCK.sub(put, text)
+        missing = [n for n in fresh if n not in committed]
+        if missing:
+            text += "".join(f"\n<!-- generated: {n} -->\n{fresh[n]}\n<!-- end -->\n" for n in missing)
+        write_text(doc, text)
+    return stale + [f"{n} (no such block is generated)" for n in unknown]
