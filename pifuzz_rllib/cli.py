@@ -220,7 +220,12 @@ def _train_config(args: argparse.Namespace, **options):
     from pifuzz_rllib.core.config import load_config
     from pifuzz_rllib.rllib.algo_config import check_model
 
-    given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, **options}
+    given = {
+        "train.iterations": args.iterations,
+        "train.test_frequency": args.test_frequency,
+        "oracle.verdict": args.verdict,
+        **options,
+    }
     config = load_config(args.config, **_given(given))
     if config.train is None:
         raise PifuzzError(f"{args.config}: no train section")
@@ -466,6 +471,11 @@ def _train_options(p: argparse.ArgumentParser, pool: str, out: str) -> None:
     )
     p.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
     p.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
+    p.add_argument(
+        "--verdict",
+        choices=["return", "return_solved", "outcome"],
+        help="the verdict whose bug states enter C (oracle.verdict; tests record all three)",
+    )
     p.add_argument("--pool", help=pool)
     p.add_argument("--out", required=True, help=out)
     p.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")

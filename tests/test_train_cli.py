@@ -139,6 +139,8 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
         "2",
         "--test-frequency",
         "0.5",
+        "--verdict",
+        "return_solved",
         "--pool",
         str(pool),
         "--out",
@@ -151,7 +153,8 @@ def test_pifuzz_train_fills_its_run_folder(ray_session, capsys, tmp_path):
         assert (out / name).is_file(), name
     assert list((out / "tb").glob("events.out.tfevents.*"))
     assert (out / "checkpoints" / "iteration_000002" / "algorithm").is_dir()
-    assert load_config(out / "config.yaml").train.iterations == 2  # the resolved config, overrides included
+    resolved = load_config(out / "config.yaml")  # the resolved config, overrides included
+    assert resolved.train.iterations == 2 and resolved.oracle.verdict == "return_solved"
 
     assert train_log_run(out / "train-log.parquet") == ("guided", 0)  # the train log itself names the run
     assert main(["summary", str(out)]) == 0  # the run's own row, read back from its folder
