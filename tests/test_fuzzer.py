@@ -16,7 +16,7 @@ import toy
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains import lunar_lander as lunar
-from pifuzz_rllib.core.fuzzer import fuzz, novelty
+from pifuzz_rllib.core.fuzzer import filter_pool, fuzz, novelty
 from pifuzz_rllib.io.pool import to_table
 
 SMALL = FuzzConfig(pairs=40, ct=1.0, fmb=10)
@@ -97,6 +97,20 @@ def test_solvable_by_keeps_only_states_the_reference_policy_solves():
     assert c["iterations"] == 6 + c["ended"] + c["not_novel"] + c["not_relaxable"] + c["not_solvable"]
     everything = fuzz(toy.Line(), settings.model_copy(update={"solvable_by": None}), seed=1)
     assert any(int(s["x"]) % 2 for s in everything.s)  # without the filter, odd cells are kept too
+
+
+def test_filtering_a_pool_afterwards_keeps_exactly_the_pairs_the_filter_keeps_while_fuzzing():
+    settings = FuzzConfig(pairs=4, ct=0.5, fmb=4, solvable_by="toy:odd_trap", solvable_runs=2)
+    during = fuzz(toy.Line(), settings, seed=1, reference=toy.odd_trap)
+    unfiltered = fuzz(toy.Line(), settings.model_copy(update={"pairs": 20, "solvable_by": None}), seed=1)
+    after = filter_pool(unfiltered, settings, toy.odd_trap)
+    assert after.s[:4] == during.s and after.s_relaxed[:4] == during.s_relaxed
+    assert after.fuzz["filtered"]["not_solvable"] == 20 - len(after) > 0
+    lunar_lander = domains.get("lunar-lander")
+    guarded = FuzzConfig(pairs=4, ct=0.2, fmb=40, p_seed=0.9, guard=True)
+    during = fuzz(lunar_lander, guarded, seed=2)
+    after = filter_pool(fuzz(lunar_lander, guarded.model_copy(update={"pairs": 12, "guard": False}), seed=2), guarded)
+    assert len(after) >= 4 and [s["actions"] for s in after.s[:4]] == [s["actions"] for s in during.s]
 
 
 def test_solvable_by_needs_its_reference_policy():

@@ -205,6 +205,18 @@ def test_fuzz_with_the_guard_and_a_solvable_by_policy_reports_what_it_kept(tmp_p
     assert f"kept 4 of {4 + c['not_solvable']} novel states" in printed
 
 
+def test_pool_filter_keeps_the_guarded_pairs_and_says_how_many(tmp_path, capsys):
+    pool, out = tmp_path / "pool.parquet", tmp_path / "guarded.parquet"
+    write_pool(pool, fuzz(domains.get("lunar-lander"), FuzzConfig(pairs=12, ct=0.2, fmb=40, p_seed=0.9), seed=2))
+    assert main(["pool", "filter", str(pool), "--guard", "--out", str(out)]) == 0
+    kept, source = read_pool(out), read_pool(pool)
+    f = kept.fuzz["filtered"]
+    assert f["guard"] and f["from_pairs"] == 12 and len(kept) == 12 - f["guarded"] and 0 < len(kept) < 12
+    assert capsys.readouterr().out.startswith(f"kept {len(kept)} of 12 pairs ({f['guarded']} refused by the guard")
+    assert all(s in source.s for s in kept.s)
+    assert main(["pool", "filter", str(pool), "--out", str(out)]) == EXIT_BAD_INPUT
+
+
 @pytest.mark.parametrize(
     "config, fragments",
     [

@@ -27,11 +27,13 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains.base import SEED_BOUND, SUCCESS, Domain, StateRecord
 from pifuzz_rllib.core.errors import NotRelaxable, PifuzzError
+from pifuzz_rllib.core.multiset import canonical, state_key
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, run_seed
 from pifuzz_rllib.core.policies import BatchPolicy, Policy
 
@@ -90,10 +92,68 @@ class _SeedPool:
         self.size += 1
 
 
-def solvable(runner: LockstepRunner, state: StateRecord, seeds: list[int]) -> tuple[bool, int]:
-    """Whether the runner's policy succeeds from ``state`` in at least one run (one per seed); the env steps."""
-    _, outcomes, steps = runner.episodes([(state, s) for s in seeds])
-    return SUCCESS in outcomes, steps
+def state_seed(domain: Domain, state: StateRecord) -> int:
+    """A seed of the state itself (from its canonical record), so a filter's runs from it are the same
+    whenever and wherever it is judged: during fuzzing, in any shard, or after (``filter_pool``)."""
+    return int(state_key(canonical(domain, [state])[0])[:15], 16)
+
+
+class PairFilter:
+    """``fuzz.guard`` and ``fuzz.solvable_by``: which novel states become pairs.
+
+    ``reference``: the ``solvable_by`` policy as a batched ``obs batch -> actions`` (required when it is set).
+    """
+
+    def __init__(self, domain: Domain, settings: FuzzConfig, reference: BatchPolicy | None = None):
+        if (reference is None) != (settings.solvable_by is None):
+            raise PifuzzError("fuzz.solvable_by and the reference policy go together")
+        self.domain, self.settings, self.checker = domain, settings, None
+        if reference is not None:
+            lockstep = OracleSettings(runs=1, batch=max(2, settings.solvable_runs))
+            name = f"solvable_by policy {settings.solvable_by}"
+            self.checker = LockstepRunner(domain, reference, lockstep, name=name)
+
+    def drop(self, env: gym.Env, state: StateRecord, n: FuzzCounters) -> bool:
+        """Whether to drop ``state`` (``env`` is in it), counting why in ``n``."""
+        if self.settings.guard and not self.domain.guard(env):
+            n.guarded += 1
+            return True
+        if self.checker is not None:
+            base = state_seed(self.domain, state)
+            seeds = [run_seed(base, 0, i) for i in range(self.settings.solvable_runs)]
+            _, outcomes, steps = self.checker.episodes([(state, s) for s in seeds])
+            n.solvable_env_steps += steps
+            if SUCCESS not in outcomes:
+                n.not_solvable += 1
+                return True
+        return False
+
+
+def filter_pool(pool: Pool, settings: FuzzConfig, reference: BatchPolicy | None = None) -> Pool:
+    """The pairs of ``pool`` whose s passes ``settings``' filters, in order: exactly the pairs the same filters
+    keep while fuzzing (they do not change where the fuzzer explores), from a pool fuzzed without them."""
+    keep, env, n = PairFilter(pool.domain, settings, reference), pool.domain.make_env(), FuzzCounters()
+    kept = []
+    for i, s in enumerate(pool.s):
+        pool.domain.restore(env, s)
+        if not keep.drop(env, s, n):
+            kept.append(i)
+    filters = {
+        "guard": settings.guard,
+        "solvable_by": settings.solvable_by,
+        "solvable_runs": settings.solvable_runs,
+        "from_pairs": len(pool),
+        "guarded": n.guarded,
+        "not_solvable": n.not_solvable,
+        "solvable_env_steps": n.solvable_env_steps,
+    }
+    return Pool(
+        domain=pool.domain,
+        s_relaxed=[pool.s_relaxed[i] for i in kept],
+        s=[pool.s[i] for i in kept],
+        obs=pool.obs[kept],
+        fuzz={**pool.fuzz, "filtered": filters},
+    )
 
 
 def fuzz(
@@ -111,12 +171,7 @@ def fuzz(
     """
     rng = np.random.default_rng(seed)
     env = domain.make_env()
-    if (reference is None) != (settings.solvable_by is None):
-        raise PifuzzError("fuzz.solvable_by and the reference policy go together")
-    checker = None
-    if reference is not None:
-        lockstep = OracleSettings(runs=1, seed=seed, batch=max(2, settings.solvable_runs))
-        checker = LockstepRunner(domain, reference, lockstep, name=f"solvable_by policy {settings.solvable_by}")
+    keep = PairFilter(domain, settings, reference)
     obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
     # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
     actions = copy.deepcopy(env.action_space)
@@ -158,17 +213,9 @@ def fuzz(
         except NotRelaxable:
             n.not_relaxable += 1
             continue
-        seeds.add(state, obs)  # the filters below choose the pairs; exploration stays π-fuzz's
-        if settings.guard and not domain.guard(env):
-            n.guarded += 1
+        seeds.add(state, obs)  # the filters choose the pairs; exploration stays π-fuzz's
+        if keep.drop(env, state, n):
             continue
-        if checker is not None:
-            seeds_m = [run_seed(seed, n.iterations, i) for i in range(settings.solvable_runs)]
-            ok, steps = solvable(checker, state, seeds_m)
-            n.solvable_env_steps += steps
-            if not ok:
-                n.not_solvable += 1
-                continue
         last_found = n.iterations
         s.append(state)
         s_relaxed.append(relaxed)
