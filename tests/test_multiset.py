@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from pifuzz_rllib.core import domains
-from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.errors import PifuzzError, WriteError
 from pifuzz_rllib.core.multiset import BugMultiset
 from pifuzz_rllib.distributed.bug_store import get_or_create_bug_store
 from pifuzz_rllib.distributed.progress import gather
@@ -207,8 +207,10 @@ def test_a_failed_save_keeps_the_old_file(saved, states, monkeypatch):
     c, path = saved
     before = path.read_bytes()
     monkeypatch.setattr(pq, "write_table", lambda *a, **k: (_ for _ in ()).throw(OSError("disk full")))
-    with pytest.raises(OSError):
+    with pytest.raises(WriteError) as err:  # one line naming the file; the OSError is its cause
         write_bugs(path, c)
+    assert_one_line(err, f"{path}: cannot write: disk full")
+    assert isinstance(err.value.__cause__, OSError)
     assert path.read_bytes() == before
     assert [p.name for p in path.parent.iterdir()] == [path.name]
 
