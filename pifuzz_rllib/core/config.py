@@ -94,6 +94,12 @@ class OracleConfig(_Strict):
     num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
     resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
     reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
+    retries: int = Field(
+        3, ge=0, description="worker deaths each test survives (its own budget): a dead worker's shard is redone"
+    )
+    stall_timeout_s: float = Field(
+        900.0, gt=0, description="give a test up when no pair is settled for this long (a hung or lost worker)"
+    )
 
     def settings(self, seed: int) -> OracleSettings:
         return OracleSettings(
@@ -136,6 +142,12 @@ class TrainConfig(_Strict):
         256, ge=1, description="states of C pre-sampled and broadcast to the runners each iteration"
     )
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints (and at the end)")
+    max_empty_iterations: int = Field(
+        100,
+        ge=1,
+        description="RLlib iterations in a row that may sample nothing (env runners down, being restarted) before "
+        "the run stops; such iterations never count as iterations",
+    )
     env_runners: int = Field(1, ge=0, description="RLlib env runners (0: sample on the driver)")
     envs_per_env_runner: int = Field(4, ge=1, description="sub-envs per env runner")
     model: dict[str, Any] = Field(
@@ -187,9 +199,10 @@ def config_text(spec: str | Path) -> str:
     return path.read_text()
 
 
-def load_config(path: str | Path, **overrides: Any) -> RunConfig:
+def load_config(path: str | Path, flags: dict[str, str] | None = None, **overrides: Any) -> RunConfig:
     """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
-    ``{"fuzz.pairs": 10}``."""
+    ``{"fuzz.pairs": 10}``. ``flags`` names where an override came from (``{"oracle.runs": "--runs"}``): an error
+    in an overridden value names the flag, not the file."""
     try:
         raw = yaml.safe_load(config_text(path))
     except FileNotFoundError:
@@ -210,17 +223,34 @@ def load_config(path: str | Path, **overrides: Any) -> RunConfig:
             if not isinstance(node, dict):
                 raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
         node[leaf] = value
-    return validate(RunConfig, raw, str(path))
+    names = {k: v for k, v in (flags or {}).items() if k in overrides}
+    return validate(RunConfig, raw, str(path), names)
 
 
-def validate(model: type[BaseModel], raw: dict, where: str):
-    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key."""
+def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:
+    """The error as the flag behind it: the overridden key at ``loc``, or the one a section's check names first
+    (``fuzz.guard: ...``); None if no flag set it."""
+    key = _where(loc)
+    if key in flags:
+        return f"{flags[key]}: {msg}"
+    named, sep, rest = msg.partition(": ")  # a model check's message starts with the key it is about
+    if sep and named in flags and (not loc or named.startswith(key + ".")):
+        return f"{flags[named]}: {rest}"
+    return None
+
+
+def validate(model: type[BaseModel], raw: dict, where: str, flags: dict[str, str] | None = None):
+    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key (or, for a key in
+    ``flags``, the command-line flag that set it)."""
     try:
         return model.model_validate(raw)
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
         msg = err["msg"].removeprefix("Value error, ")
+        flagged = _flagged(tuple(err["loc"]), msg, flags or {})
+        if flagged is not None:
+            raise PifuzzError(f"{flagged}{got}") from None
         raise PifuzzError(f"{where}: {_where(err['loc'])}: {msg}{got}") from None
 
 

@@ -238,18 +238,45 @@ class _StartScheduler:
 
 
 def check_actions(actions: np.ndarray, space: gym.Space, n: int) -> None:
-    """Raise if a batch of ``n`` policy actions does not fit ``space``."""
+    """Raise if a batch of ``n`` policy actions does not fit ``space``, naming the value that does not."""
     actions = np.asarray(actions)
-    if isinstance(space, gym.spaces.Discrete):
-        ok = actions.shape == (n,) and np.issubdtype(actions.dtype, np.integer)
-        ok = ok and bool(np.all((actions >= space.start) & (actions < space.start + space.n)))
-    else:
-        ok = actions.shape == (n, *space.shape) and bool(np.all(np.isfinite(actions)))
-    if not ok:
+    want = (n,) if isinstance(space, gym.spaces.Discrete) else (n, *space.shape)
+    if actions.shape != want:
         raise PifuzzError(
             f"policy actions of shape {actions.shape} and dtype {actions.dtype} do not fit "
-            f"the action space {space} (expected {n} of them)"
+            f"the action space {space} (expected shape {want}: {n} of them)"
         )
+    if isinstance(space, gym.spaces.Discrete):
+        if not np.issubdtype(actions.dtype, np.integer):
+            raise PifuzzError(f"policy actions of dtype {actions.dtype} are not integers, as {space} needs")
+        low, high = int(space.start), int(space.start + space.n - 1)
+        bad = actions[(actions < low) | (actions > high)]
+        if bad.size:
+            raise PifuzzError(
+                f"policy action {bad.flat[0]} is outside the action space {space} (actions {low} to {high})"
+            )
+    elif not np.all(np.isfinite(actions)):
+        bad = actions[~np.all(np.isfinite(actions.reshape(n, -1)), axis=1)][0]
+        raise PifuzzError(f"policy action {bad.tolist()} is not finite ({space})")
+
+
+def probe_policy(policy: BatchPolicy, observations: np.ndarray, space: gym.Space, name: str, domain: str) -> None:
+    """Refuse, before any test, a policy that fails on ``observations`` (of ``domain``): it raises, or returns
+    actions outside ``space``, or it declares (``policy.domains``, a tuple of domain names) other domains."""
+    declared = getattr(policy, "domains", None)
+    if declared is not None and domain not in declared:
+        raise PifuzzError(f"{name} is written for {', '.join(declared)}, not for this pool's domain {domain}")
+    obs = np.asarray(observations, dtype=np.float32)
+    try:
+        actions = np.asarray(policy(obs))
+    except PifuzzError as e:
+        raise PifuzzError(f"{name} on {len(obs)} observations of {domain}: {e}") from None
+    except Exception as e:
+        raise PifuzzError(f"{name} on {len(obs)} observations of {domain} raised {type(e).__name__}: {e}") from None
+    try:
+        check_actions(actions, space, len(obs))
+    except PifuzzError as e:
+        raise PifuzzError(f"{name} does not fit domain {domain}: {e}") from None
 
 
 class LockstepRunner:

@@ -58,11 +58,16 @@ def is_checkpoint(spec: str) -> bool:
 
 
 def batched(fn: Policy) -> BatchPolicy:
-    """A batched policy from a per-observation callable (one that sets ``fn.batched = True`` is used as is)."""
+    """A batched policy from a per-observation callable (one that sets ``fn.batched = True`` is used as is).
+
+    A callable may name the domains it is written for in ``fn.domains`` (a tuple of domain names): ``pifuzz
+    test`` then refuses it on a pool of another domain (``oracle.probe_policy``)."""
     if getattr(fn, "batched", False):
         return fn
 
     def batch_policy(obs):
         return np.asarray([fn(o) for o in obs])
 
+    if hasattr(fn, "domains"):
+        batch_policy.domains = tuple(fn.domains)
     return batch_policy

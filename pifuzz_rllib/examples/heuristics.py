@@ -1,7 +1,8 @@
 """Gymnasium's hand-written controllers, as ``obs -> action`` policies for ``pifuzz test --policy``.
 
-They read the raw observation vector, which the lunar-lander and bipedal
-domains keep unchanged:
+They read the raw observation vector, which the lunar-lander domain keeps
+unchanged, and name it in ``domains``: ``pifuzz test`` refuses them on a
+pool of another domain.
 
     pifuzz test --pool lunar-pool.parquet --policy pifuzz_rllib.examples.heuristics:lunar_lander --out r.parquet
 """
@@ -19,3 +20,6 @@ _DISCRETE = types.SimpleNamespace(unwrapped=types.SimpleNamespace(continuous=Fal
 def lunar_lander(obs: np.ndarray) -> int:
     """Gymnasium's LunarLander heuristic (discrete actions): lands on the pad in most starts."""
     return int(heuristic(_DISCRETE, obs))
+
+
+lunar_lander.domains = ("lunar-lander",)
