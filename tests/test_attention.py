@@ -137,7 +137,7 @@ def test_a_run_with_ego_attention_trains_and_the_oracle_acts_as_its_module(ray_s
         greedy = _logits(module, obs.reshape(len(obs), VEHICLES, FEATURES)).argmax(axis=-1)
         np.testing.assert_array_equal(build_policy(after, env.action_space)(obs), greedy)
         algo.save_to_path(str(tmp_path))
-        loaded = load_checkpoint(tmp_path, env.observation_space, env.action_space)
+        loaded = load_checkpoint(tmp_path, env.observation_space, env.action_space, trust_pickle=True)
         np.testing.assert_array_equal(build_policy(loaded, env.action_space)(obs), greedy)
     finally:
         algo.stop()

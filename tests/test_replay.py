@@ -64,7 +64,7 @@ def test_a_resumed_dqn_run_has_the_saved_replay_buffer_and_samples_as_it_would_h
     # The checkpoint's DQN policy, from its typed rows, is the one in RLlib's Algorithm checkpoint.
     ckpt, env = latest_checkpoint(tmp_path / "run"), run.domain.make_env()
     typed = load_checkpoint(ckpt, env.observation_space, env.action_space)
-    by_rllib = load_checkpoint(ckpt / ALGORITHM_IN_CHECKPOINT, env.observation_space, env.action_space)
+    by_rllib = load_checkpoint(ckpt / ALGORITHM_IN_CHECKPOINT, env.observation_space, env.action_space, True)
     assert typed.algorithm == "DQN" and typed.spec == by_rllib.spec
     assert tensor_table(snapshot_arrays(typed)).equals(tensor_table(snapshot_arrays(by_rllib)))
 

@@ -183,11 +183,12 @@ def test_checkpoint_round_trip(request, tmp_path, algo_name):
     obs = _obs(module.observation_space)
     algo.save_to_path(str(tmp_path))
     live = build_policy(snapshot_from_algorithm(algo), module.action_space)(obs)
-    loaded = load_checkpoint(tmp_path, module.observation_space, module.action_space)
+    loaded = load_checkpoint(tmp_path, module.observation_space, module.action_space, trust_pickle=True)
     assert loaded.spec.inference_only and set(loaded.state) == set(module.get_state())
     np.testing.assert_array_equal(build_policy(loaded, module.action_space)(obs), live)
     module_dir = tmp_path / "learner_group" / "learner" / "rl_module" / "default_policy"
-    np.testing.assert_array_equal(build_policy(load_checkpoint(module_dir), module.action_space)(obs), live)
+    bare = load_checkpoint(module_dir, trust_pickle=True)
+    np.testing.assert_array_equal(build_policy(bare, module.action_space)(obs), live)
 
 
 def test_missing_checkpoint_is_a_one_line_error(tmp_path):
@@ -201,7 +202,7 @@ def test_checkpoint_on_other_spaces_is_a_one_line_error(ppo_cartpole, tmp_path):
     ppo_cartpole.save_to_path(str(tmp_path))
     bipedal_obs = gym.spaces.Box(-np.inf, np.inf, (24,), np.float32)
     with pytest.raises(PifuzzError) as err:
-        load_checkpoint(tmp_path, observation_space=bipedal_obs)
+        load_checkpoint(tmp_path, observation_space=bipedal_obs, trust_pickle=True)
     message = str(err.value)
     assert str(tmp_path) in message and "\n" not in message
     assert "(4,)" in message and "(24,)" in message
@@ -260,7 +261,7 @@ def test_filtered_checkpoint_round_trip(ppo_pendulum_filtered, tmp_path):
     obs = _obs(gym.spaces.Box(-1, 1, (3,))) * 2
     algo.save_to_path(str(tmp_path))
     env_space = gym.make("Pendulum-v1").observation_space  # the env's raw space, as the CLI passes it
-    loaded = load_checkpoint(tmp_path, env_space, space)
+    loaded = load_checkpoint(tmp_path, env_space, space, trust_pickle=True)
     assert loaded.obs_filter is not None
     live = build_policy(snapshot_from_algorithm(algo), space)(obs)
     np.testing.assert_array_equal(build_policy(loaded, space)(obs), live)
@@ -272,7 +273,7 @@ def test_bare_module_of_a_filtered_run_points_to_the_algorithm_checkpoint(ppo_pe
     env_space = gym.make("Pendulum-v1").observation_space
     module_dir = tmp_path / "learner_group" / "learner" / "rl_module" / "default_policy"
     with pytest.raises(PifuzzError, match="load its Algorithm checkpoint") as err:
-        load_checkpoint(module_dir, env_space, algo.get_module().action_space)
+        load_checkpoint(module_dir, env_space, algo.get_module().action_space, trust_pickle=True)
     assert "\n" not in str(err.value)
 
 
@@ -280,7 +281,7 @@ def test_unfiltered_snapshots_carry_no_filter(ppo_cartpole, dqn_cartpole, tmp_pa
     assert snapshot_from_algorithm(ppo_cartpole).obs_filter is None
     assert snapshot_from_algorithm(dqn_cartpole).obs_filter is None
     dqn_cartpole.save_to_path(str(tmp_path))
-    assert load_checkpoint(tmp_path).obs_filter is None
+    assert load_checkpoint(tmp_path, trust_pickle=True).obs_filter is None
 
 
 def test_an_unknown_observation_connector_is_refused(ray_session):

@@ -241,7 +241,7 @@ def test_a_filtered_run_tests_with_its_filter_and_checkpoints_it(ray_session, tm
     assert len(read_log(out / "test-log.parquet", load_config(config).domain.build())) == 2
     env = load_config(config).domain.build().make_env()
     snapshot = load_checkpoint(
-        out / "checkpoints" / "iteration_000002" / "algorithm", env.observation_space, env.action_space
+        out / "checkpoints" / "iteration_000002" / "algorithm", env.observation_space, env.action_space, True
     )
     assert snapshot.obs_filter["running_stats"][0]["num_pushes"] >= 512  # both iterations' observations
     # The run's checkpoint folder itself names the policy too: the same module, weights and filter stats.

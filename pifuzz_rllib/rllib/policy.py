@@ -251,13 +251,21 @@ def _check_spaces(path, snapshot: PolicySnapshot, observation_space, action_spac
         )
 
 
-def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySnapshot:
+PICKLE_REFUSED = (
+    "is an RLlib checkpoint, which RLlib's loader reads by unpickling (that runs any code its files hold); "
+    "refused unless you trust it: pass --trust-pickled-checkpoint (trust_pickle=True) for a checkpoint you made "
+    "or trust, or give a pifuzz train checkpoint (RUN/checkpoints/iteration_NNNNNN, read as typed data)"
+)
+
+
+def load_checkpoint(path, observation_space=None, action_space=None, trust_pickle: bool = False) -> PolicySnapshot:
     """The policy in a ``pifuzz train`` checkpoint, an Algorithm checkpoint (``algo.save_to_path()``) or an
     RLModule checkpoint dir.
 
     A ``pifuzz train`` checkpoint is read from its typed files (``policy.parquet``, ``config.yaml``): no
     pickle. RLlib's own checkpoints (and ``pifuzz train`` ones written before it kept ``policy.parquet``)
-    go through RLlib's loader, which unpickles: load only those you trust.
+    go through RLlib's loader, which unpickles (``class_and_ctor_args.pkl`` and others): they are refused
+    unless ``trust_pickle`` is set, and nothing in the folder is read before that.
     If spaces are given, they must equal the ones the module was built for.
     An Algorithm checkpoint also gives the env runner's MeanStdFilter stats,
     if it filtered observations; a bare RLModule checkpoint holds none.
@@ -269,6 +277,8 @@ def load_checkpoint(path, observation_space=None, action_space=None) -> PolicySn
         snapshot = read_run_policy(Path(path))
         _check_spaces(path, snapshot, observation_space, action_space, bare=False)
         return snapshot
+    if not trust_pickle:
+        raise PifuzzError(f"{path}: {PICKLE_REFUSED}")
     if (Path(path) / ALGORITHM_IN_CHECKPOINT).is_dir():
         path = Path(path) / ALGORITHM_IN_CHECKPOINT
     connectors = Path(path) / _ENV_TO_MODULE_IN_ALGORITHM
@@ -399,6 +409,7 @@ def _row_exact_from(module_actions, observation_space) -> int:
 def per_observation(source: Any, observation_space, action_space, seed: int) -> Policy:
     """``obs -> action`` for the fuzzer's policy moves: a callable as is; weights (``PolicySnapshot``) sample
     the policy's exploration distribution from a stream seeded by ``seed`` (π-fuzz's policy moves are stochastic).
+    A checkpoint path is read as ``resolve`` reads it (no pickled checkpoint).
     """
     if callable(source):
         return source
@@ -407,17 +418,23 @@ def per_observation(source: Any, observation_space, action_space, seed: int) -> 
 
 
 def resolve(
-    source: Any, observation_space=None, action_space=None, greedy: bool = True, seed: int | None = None
+    source: Any,
+    observation_space=None,
+    action_space=None,
+    greedy: bool = True,
+    seed: int | None = None,
+    trust_pickle: bool = False,
 ) -> BatchPolicy:
     """A batched policy (obs batch -> action batch) from what the user gave.
 
-    ``source`` is a callable, a ``MODULE:FUNCTION`` string, an RLlib checkpoint
-    directory, or a ``PolicySnapshot`` (weights from a learner).
+    ``source`` is a callable, a ``MODULE:FUNCTION`` string, a checkpoint
+    directory (``load_checkpoint``: a pickled RLlib one only with ``trust_pickle``),
+    or a ``PolicySnapshot`` (weights from a learner).
     """
     if callable(source):
         return batched(source)
     if isinstance(source, str) and not is_checkpoint(source):
         return batched(load_callable(source))
     if isinstance(source, (str, Path)):
-        source = load_checkpoint(source, observation_space, action_space)
+        source = load_checkpoint(source, observation_space, action_space, trust_pickle)
     return build_policy(source, action_space, greedy=greedy, seed=seed)
