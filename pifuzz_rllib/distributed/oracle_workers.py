@@ -4,15 +4,24 @@ The pool is put in the object store once (``ray.put``) and every worker reads
 it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test) and each worker's pair ids. ``Oracle.submit`` returns at
 once with a ``PendingTest``; training keeps going and collects the result when
-``ready()``. Workers are restarted by Ray if they die, and their shard is
-retried (``max_restarts`` / ``max_task_retries``): a shard's result is
-returned once, so nothing is counted twice. ``resources`` (e.g.
-``{"oracle": 1}``) places the workers on the cluster nodes that offer it, so
-oracle capacity scales apart from the learners.
+``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
+cluster nodes that offer it, so oracle capacity scales apart from the learners.
+
+Faults. Each test has its own retry budget (``retries``, ``oracle.retries``): a
+worker that dies during a test (killed, out of memory, its node lost) is
+replaced by a new worker, which fetches D again, and its shard is tested again
+from the start; a shard's result is taken once, so nothing is counted twice and
+the verdicts are those of a test without the fault. A test whose workers die
+more often than its budget allows, or in which no pair is settled for
+``stall_timeout`` seconds (a worker that hangs, or cannot be placed again), ends
+with ``TestIncomplete``: one line naming the pairs that were not tested, with
+the result of the shards that were (``partial``). Worker deaths in one test do
+not use up the budget of the next.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Callable
@@ -22,18 +31,31 @@ import ray
 import torch
 
 from pifuzz_rllib.core.domains.base import Domain
-from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, reset_seeds
-from pifuzz_rllib.distributed.progress import Counter, gather
+from pifuzz_rllib.distributed.progress import Counter
 from pifuzz_rllib.rllib.policy import PolicySnapshot, resolve
 
-RETRIES = 3
+RETRIES = 3  # worker deaths one test survives
+STALL_TIMEOUT = 900.0  # seconds without a settled pair after which a test is given up
+SHOWN_PAIRS = 30  # untested pair ids named in the error line
+# What a lost worker (killed, out of memory, its node gone) looks like to the driver.
+LOST = (
+    ray.exceptions.RayActorError,
+    ray.exceptions.ObjectLostError,
+    ray.exceptions.WorkerCrashedError,
+    ray.exceptions.NodeDiedError,
+    ray.exceptions.OutOfMemoryError,
+)
 
 
-@ray.remote
+@ray.remote(concurrency_groups={"control": 1})
 class OracleWorker:
-    """Tests policies on pairs of its Oracle's pool D (fetched once); keeps D and its envs across tests."""
+    """Tests policies on pairs of its Oracle's pool D (fetched once); keeps D and its envs across tests.
+
+    ``pid`` answers in its own concurrency group, also while a test runs.
+    """
 
     def __init__(self, domain: Domain):
         torch.set_num_threads(1)  # one worker per core
@@ -72,23 +94,143 @@ class OracleWorker:
             "seconds": time.perf_counter() - start,
         }
 
+    @ray.method(concurrency_group="control")
     def pid(self) -> int:
         return os.getpid()
 
 
-class PendingTest:
-    """A test in flight; ``result()`` gathers it."""
+def pair_list(ids: list[int], shown: int = SHOWN_PAIRS) -> str:
+    """Pair ids for an error line: runs as ``a-b``, the first ``shown`` ids at most."""
+    ids = sorted(ids)
+    runs: list[list[int]] = []
+    for i in ids[:shown]:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    text = ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+    return text + (f" and {len(ids) - shown} more" if len(ids) > shown else "")
 
-    def __init__(self, refs: list, started: float, counter=None):
-        self._refs, self._started, self._counter = refs, started, counter
+
+class TestIncomplete(Incomplete):
+    """A test that could not be finished: ``untested`` pair ids, and ``partial``, the result of the pairs that
+    were tested (``TestResult`` of those shards)."""
+
+    __test__ = False  # not a pytest class
+
+    def __init__(self, message: str, partial: TestResult, untested: list[int]):
+        super().__init__(message)
+        self.partial, self.untested = partial, untested
+
+    def with_output(self, path) -> Incomplete:
+        """The same line, ending with where the tested pairs were written."""
+        return Incomplete(f"{self}; the {len(self.partial.results)} pairs tested -> {path}")
+
+
+@dataclasses.dataclass
+class _Shard:
+    slot: int  # the worker slot of the Oracle
+    pair_ids: list[int]
+    reset_seeds: list[int]
+    ref: Any = None  # the ObjectRef of the running attempt
+    worker: Any = None  # the worker handle it runs on
+    part: dict | None = None  # the result, once taken
+
+
+class PendingTest:
+    """A test in flight; ``ready()`` polls it, ``result()`` gathers it (retrying shards of lost workers)."""
+
+    def __init__(self, oracle: Oracle, args: tuple, shards: list[_Shard], name: str, counter, retries: int):
+        self._oracle, self._args, self._shards, self._name = oracle, args, shards, name
+        self._counter, self._retries, self.deaths = counter, retries, 0
+        self._started = time.perf_counter()
+        self._progress_at, self._settled = time.monotonic(), 0
+        for shard in shards:
+            self._run(shard)
+
+    def _run(self, shard: _Shard) -> None:
+        shard.worker = self._oracle.worker(shard.slot)
+        pool, source, settings, name = self._args
+        shard.ref = shard.worker.test.remote(
+            pool, source, shard.pair_ids, settings, shard.reset_seeds, name, self._counter
+        )
+
+    def _poll(self, timeout: float) -> bool:
+        """Take the shards that finished within ``timeout`` s; True when all have."""
+        running = [s for s in self._shards if s.part is None]
+        if running:
+            refs = [s.ref for s in running]
+            done, _ = ray.wait(refs, num_returns=1, timeout=timeout)
+            if done:  # and whatever else is done by now
+                done, _ = ray.wait(refs, num_returns=len(refs), timeout=0)
+            for shard in running:
+                if shard.ref in done:
+                    self._take(shard)
+        return all(s.part is not None for s in self._shards)
+
+    def _take(self, shard: _Shard) -> None:
+        try:
+            shard.part = ray.get(shard.ref)
+            self._progress_at = time.monotonic()
+        except LOST as e:  # the worker died: a new one tests the shard again
+            self.deaths += 1
+            if self.deaths > self._retries:
+                raise self._incomplete(
+                    f"oracle workers died {self.deaths} times (retry budget {self._retries} per test; "
+                    f"last: {type(e).__name__})"
+                ) from None
+            self._oracle.replace(shard.slot, shard.worker)
+            self._run(shard)
+            self._progress_at = time.monotonic()
+        except ray.exceptions.RayTaskError as e:
+            if isinstance(e.cause, PifuzzError):  # the policy or the input, not a fault: retrying would not help
+                raise PifuzzError(str(e.cause)) from None
+            raise
+
+    def _settled_now(self) -> int | None:
+        if self._counter is None:
+            return None
+        try:
+            n = ray.get(self._counter.get.remote(), timeout=30)
+        except (ray.exceptions.RayError, TimeoutError):
+            self._counter = None  # progress unknown: only finished shards count as progress now
+            return None
+        if n != self._settled:
+            self._settled, self._progress_at = n, time.monotonic()
+        return n
 
     def ready(self) -> bool:
-        done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
-        return len(done) == len(self._refs)
+        return self._poll(0)
 
-    def result(self, timeout: float | None = None, progress: Callable[[int], Any] | None = None) -> TestResult:
-        """Wait for the test; ``progress(n)`` is told the number of pairs with a verdict meanwhile."""
-        parts = gather(self._refs, self._counter, progress, timeout)
+    def result(
+        self,
+        timeout: float | None = None,
+        progress: Callable[[int], Any] | None = None,
+        stall_timeout: float | None = None,
+    ) -> TestResult:
+        """Wait for the test; ``progress(n)`` is told the number of pairs with a verdict meanwhile.
+
+        Raises ``TestIncomplete`` if workers die more often than the retry budget allows, if no pair is settled
+        for ``stall_timeout`` s (default: the Oracle's), or if the test is not done within ``timeout`` s.
+        """
+        stall = self._oracle.stall_timeout if stall_timeout is None else stall_timeout
+        deadline = None if timeout is None else time.monotonic() + timeout
+        try:
+            while not self._poll(0.5):
+                n = self._settled_now()
+                if progress is not None and n is not None:
+                    progress(n)
+                now = time.monotonic()
+                if now - self._progress_at > stall:
+                    raise self._incomplete(f"no pair was settled for {stall:g} s (a worker hangs or cannot be placed)")
+                if deadline is not None and now > deadline:
+                    raise self._incomplete(f"not done within {timeout:g} s")
+            return self._merged()
+        finally:
+            self._oracle.forget(self._counter)
+
+    def _merged(self) -> TestResult:
+        parts = [s.part for s in self._shards if s.part is not None]
         results = sorted((r for p in parts for r in p["results"]), key=lambda r: r.pair_id)
         return TestResult(
             results=results,
@@ -96,6 +238,15 @@ class PendingTest:
             reset_outcomes=[x for p in parts for x in p["reset_outcomes"]],
             env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
             seconds=time.perf_counter() - self._started,
+        )
+
+    def _incomplete(self, why: str) -> TestIncomplete:
+        untested = sorted(i for s in self._shards if s.part is None for i in s.pair_ids)
+        total = sum(len(s.pair_ids) for s in self._shards)
+        return TestIncomplete(
+            f"test of {self._name}: {why}; {len(untested)} of {total} pairs not tested: {pair_list(untested)}",
+            self._merged(),
+            untested,
         )
 
 
@@ -120,19 +271,21 @@ class Oracle:
         num_cpus: float = 1.0,
         resources: dict[str, float] | None = None,
         start_timeout: float = 120.0,
+        retries: int = RETRIES,
+        stall_timeout: float = STALL_TIMEOUT,
     ):
-        """``num_cpus``/``resources`` per worker; raises if the workers cannot be placed in ``start_timeout`` s."""
-        self.pool = pool
+        """``num_cpus``/``resources`` per worker; raises if the workers cannot be placed in ``start_timeout`` s.
+        ``retries``: worker deaths each test survives; ``stall_timeout``: seconds without a settled pair after
+        which a test is given up."""
+        self.pool, self.retries, self.stall_timeout = pool, retries, stall_timeout
         self.pair_ids = list(range(len(pool)))
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
-        options = {
-            "num_cpus": num_cpus,
-            "resources": resources or {},
-            "max_restarts": RETRIES,
-            "max_task_retries": RETRIES,
-        }
+        # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
+        self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
+        self._counters: list = []
+        self.replaced = 0  # workers replaced after a death, over the oracle's life
         k = workers or default_workers(num_cpus)
-        self.workers = [OracleWorker.options(**options).remote(pool.domain) for _ in range(k)]
+        self.workers = [OracleWorker.options(**self._options).remote(pool.domain) for _ in range(k)]
         started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
         if len(started) < k:
             self.shutdown()
@@ -141,6 +294,21 @@ class Oracle:
                 f"{num_cpus} CPU and {resources or 'no custom resources'}; "
                 f"the cluster has {_compute(ray.cluster_resources())}"
             )
+
+    def worker(self, slot: int):
+        return self.workers[slot]
+
+    def replace(self, slot: int, dead) -> None:
+        """A new worker in ``slot``, unless another test has replaced the ``dead`` one already."""
+        if self.workers[slot] is dead:
+            ray.kill(dead)  # frees its resources at once if Ray has not noticed the death yet
+            self.workers[slot] = OracleWorker.options(**self._options).remote(self.pool.domain)
+            self.replaced += 1
+
+    def forget(self, counter) -> None:
+        if counter is not None and counter in self._counters:
+            self._counters.remove(counter)
+            ray.kill(counter)
 
     def submit(
         self,
@@ -155,18 +323,18 @@ class Oracle:
         ``policy``: a callable, ``MODULE:FUNCTION``, a checkpoint path or a
         ``PolicySnapshot``. ``reset_episodes`` episodes from ordinary initial
         states (seeds spawned from ``settings.seed``) estimate the expected reward.
-        With ``progress``, workers count the pairs they settle (see ``PendingTest.result``).
+        Workers count the pairs they settle: ``PendingTest.result`` tells ``progress`` and notices a stall.
+        (``progress`` is kept for callers that set it; the count is always kept.)
         """
+        del progress
         source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
         k = len(self.workers)
         seeds = reset_seeds(settings.seed, reset_episodes)
-        counter = Counter.remote() if progress else None
-        # D travels as a ref inside a list: a worker fetches it once, a restarted worker again.
-        refs = [
-            w.test.remote([self._pool_ref], source, self.pair_ids[i::k], settings, seeds[i::k], name, counter)
-            for i, w in enumerate(self.workers)
-        ]
-        return PendingTest(refs, time.perf_counter(), counter)
+        counter = Counter.remote()
+        self._counters.append(counter)
+        # D travels as a ref inside a list: a worker fetches it once, a new worker again.
+        shards = [_Shard(i, self.pair_ids[i::k], seeds[i::k]) for i in range(k)]
+        return PendingTest(self, ([self._pool_ref], source, settings, name), shards, name, counter, self.retries)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
         """Test ``policy`` and wait for the result."""
@@ -175,3 +343,6 @@ class Oracle:
     def shutdown(self) -> None:
         for w in self.workers:
             ray.kill(w)
+        for c in self._counters:
+            ray.kill(c)
+        self._counters = []
