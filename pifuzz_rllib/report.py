@@ -67,7 +67,8 @@ def summarise(folder: Path) -> RunSummary:
     rows = read_train_log(folder / TRAIN_LOG, domain)
     if not rows:
         raise PifuzzError(f"{folder / TRAIN_LOG}: no iterations logged yet")
-    tests = read_log(folder / TEST_LOG, domain)
+    # A test of weights already tested is the same policy again: Fig. 1 and Fig. 2 count each policy once.
+    tests = [t for t in read_log(folder / TEST_LOG, domain) if t.duplicate_of < 0]
     mode, seed = train_log_run(folder / TRAIN_LOG)
     last = rows[-1]
     return RunSummary(

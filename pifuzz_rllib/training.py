@@ -29,11 +29,23 @@ the resolved config it is rebuilt from: ``pifuzz test/fuzz --policy`` read those
 not RLlib's pickles. A checkpoint does not wait for that test: a resumed run resubmits it
 and folds it in at the same iteration, so it neither loses nor repeats a bug or
 a test record, and when checkpoints are written does not change the run.
+
+Faults. C is held here, on the driver; the ``BugStore`` actor is a view of it
+for other readers, checked every iteration and rebuilt from the driver's C if
+it died, so a lost actor neither ends the run nor changes C. An RLlib iteration
+in which the env runners sampled nothing (a runner died and is being restarted)
+does not count: it is not an iteration of L, nor of L·f, and the next counted
+iteration's ``empty_iterations`` says how many there were. A test of weights
+that an earlier test of the run tested already does not add its bug states to
+C again (``duplicate_of`` in the test log). A checkpoint that fails to be
+written (a full disk) leaves no partial folder; one left by a killed run is
+removed at the next start.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import os
 import shutil
@@ -48,12 +60,13 @@ import ray
 from tensorboardX import SummaryWriter
 
 from pifuzz_rllib.core.config import RunConfig, to_yaml
-from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
+from pifuzz_rllib.core.multiset import BugMultiset
 from pifuzz_rllib.core.pstar import p_star
 from pifuzz_rllib.distributed.bug_store import get_or_create_bug_store
 from pifuzz_rllib.distributed.oracle_workers import Oracle, PendingTest
-from pifuzz_rllib.io.atomic import write_text
+from pifuzz_rllib.io.atomic import write_error, write_text
 from pifuzz_rllib.io.bugs import bugs_table, read_bugs
 from pifuzz_rllib.io.files import write_parquet
 from pifuzz_rllib.io.pool import read_pool
@@ -69,10 +82,12 @@ from pifuzz_rllib.io.runs import (
     POLICY_KIND,
     TEST_LOG,
     TRAIN_LOG,
+    arrays_digest,
     file_digest,
     in_flight_path,
     in_flight_tests,
     latest_checkpoint,
+    partial_checkpoints,
     read_state,
     read_train_log,
     write_state,
@@ -84,11 +99,20 @@ from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_e
 from pifuzz_rllib.rllib.policy import PolicySnapshot, snapshot_arrays, snapshot_from_algorithm, snapshot_from_arrays
 from pifuzz_rllib.rllib.replay import restore_replay, save_replay
 
+log = logging.getLogger("pifuzz")
+STORE_TIMEOUT = 60.0  # seconds the C view may take to answer before it counts as lost
+
 
 def _metric(result: dict, key: str, default: float) -> float:
     runners = result.get("env_runners", {})
     value = runners.get(key, result.get(key, default))
     return default if value is None else float(value)
+
+
+def sampled_steps(result: dict) -> float:
+    """The env steps an RLlib iteration sampled (0 if none: RLlib reports NaN when no runner sampled)."""
+    n = _metric(result, "num_env_steps_sampled", math.nan)
+    return 0.0 if math.isnan(n) else n
 
 
 @dataclasses.dataclass
@@ -98,6 +122,7 @@ class InFlight:
     env_steps: int
     pending: PendingTest
     policy: PolicySnapshot  # what the oracle tests: a checkpoint keeps it, so a resumed run can resubmit it
+    digest: str = ""  # the policy's weights and filter stats (``arrays_digest``): a test of the same is a duplicate
 
 
 class GuidedTraining:
@@ -125,6 +150,9 @@ class GuidedTraining:
         self.in_flight: list[InFlight] = []
         self.train_rows: list[dict[str, Any]] = []
         self.records: list[TestRecord] = []
+        self.c = BugMultiset(self.domain)  # C itself; ``self.store`` is a view of it
+        self.empty = 0  # RLlib iterations that sampled nothing since the last counted one
+        self.store_rebuilds = 0  # times the view of C was found dead and rebuilt
 
         ckpt = latest_checkpoint(self.out) if resume else None
         if resume and ckpt is None:
@@ -142,12 +170,21 @@ class GuidedTraining:
             raise PifuzzError(f"{self.pool_path}: the pool changed since the checkpoint {ckpt} was written")
 
         self.out.mkdir(parents=True, exist_ok=True)
+        for partial in partial_checkpoints(self.out):  # left by a killed run: never complete, never resumed from
+            shutil.rmtree(partial, ignore_errors=True)
         write_text(self.out / CONFIG, to_yaml(run))
         algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
-        self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
+        self.store_name = f"pifuzz-bugs-{os.getpid()}-{id(self)}"
+        self.store = get_or_create_bug_store(self.store_name, self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
+        o = run.oracle
         self.oracle = Oracle(
-            self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus, resources=run.oracle.resources
+            self.pool,
+            workers=o.workers,
+            num_cpus=o.num_cpus,
+            resources=o.resources,
+            retries=o.retries,
+            stall_timeout=o.stall_timeout_s,
         )
         self.settings = run.oracle.settings(run.seed)
         self.tb = SummaryWriter(str(self.out / "tb"))
@@ -157,17 +194,21 @@ class GuidedTraining:
             except BaseException:  # a bad checkpoint file: free the algorithm, workers and store first
                 self.stop()
                 raise
-        self._broadcast(ray.get(self.store.counts.remote())[0])
+        self._broadcast(self.c.unique)
 
     # -- Algorithm 1 ---------------------------------------------------------
 
-    def iterate(self) -> dict[str, Any]:
-        """One training iteration with Algorithm 1's bookkeeping; returns its train-log row."""
+    def iterate(self) -> dict[str, Any] | None:
+        """One training iteration with Algorithm 1's bookkeeping; returns its train-log row, or None if the env
+        runners sampled nothing (the iteration does not count: see the module's docstring)."""
         start = time.perf_counter()
         result = self.algo.train()
+        returns, bug_starts, bug_start_steps = guided.collect_runner_stats(self.algo)
+        self._check_view()
+        if sampled_steps(result) <= 0:
+            return self._empty(returns)
         self.iteration += 1
         self.env_steps = int(_metric(result, "num_env_steps_sampled_lifetime", self.env_steps))
-        returns, bug_starts, bug_start_steps = guided.collect_runner_stats(self.algo)
         self.window.extend(returns)
         checkpoint_due = self.iteration % self.t.checkpoint_every == 0 or self.iteration == self.t.iterations
         waited = time.perf_counter()
@@ -178,7 +219,7 @@ class GuidedTraining:
         if self.iteration == self.t.iterations:  # the run's end: fold in the last test too
             collected += self._collect(started_by=self.iteration)
         waited = time.perf_counter() - waited
-        unique, total = ray.get(self.store.counts.remote())
+        unique, total = self.c.unique, self.c.total
         p = self._broadcast(unique)
         row = {
             "iteration": self.iteration,
@@ -197,7 +238,9 @@ class GuidedTraining:
             "tests_in_flight": len(self.in_flight),
             "seconds": time.perf_counter() - start,
             "test_wait_seconds": waited,
+            "empty_iterations": self.empty,
         }
+        self.empty = 0
         self.train_rows.append(row)
         if collected:  # C and the test log change only when a test is folded in
             self._save(self.out)
@@ -221,8 +264,29 @@ class GuidedTraining:
         """Iterate up to L iterations (checkpointing every ``checkpoint_every`` and at the end)."""
         while self.iteration < self.t.iterations:
             row = self.iterate()
-            if progress is not None:
+            if progress is not None and row is not None:
                 progress(row, self)
+
+    def _empty(self, returns: list[float]) -> None:
+        """An RLlib iteration that sampled nothing: not counted, logged; too many in a row end the run."""
+        self.empty += 1
+        self.window.extend(returns)  # none: no episode ended without a sample
+        healthy = self.algo.env_runner_group.num_healthy_remote_workers()
+        log.warning(
+            "pifuzz: an RLlib iteration after iteration %d sampled no env steps (%d of %d env runners healthy); "
+            "not counted (%d in a row)",
+            self.iteration,
+            healthy,
+            self.t.env_runners,
+            self.empty,
+        )
+        if self.empty >= self.t.max_empty_iterations:
+            raise Incomplete(
+                f"{self.out}: the env runners sampled nothing in {self.empty} RLlib iterations in a row after "
+                f"iteration {self.iteration} ({healthy} of {self.t.env_runners} healthy); resume from the last "
+                "checkpoint with --resume"
+            )
+        return None
 
     @property
     def last_bugs(self) -> int | None:
@@ -244,18 +308,36 @@ class GuidedTraining:
         pending = self.oracle.submit(
             policy, self.settings, self.run.oracle.reset_episodes, name=f"iteration {iteration}"
         )
-        self.in_flight.append(InFlight(test, iteration, env_steps, pending, policy))
+        self.in_flight.append(
+            InFlight(test, iteration, env_steps, pending, policy, arrays_digest(snapshot_arrays(policy)))
+        )
+
+    def _tested_before(self, digest: str) -> int:
+        """The first test of the run that tested these weights, or -1."""
+        return next((r.test for r in self.records if r.policy_sha256 == digest), -1)
 
     def _collect(self, started_by: int) -> list[int]:
-        """Fold the tests started at iteration ``started_by`` or before into C and the test log (waiting for them)."""
+        """Fold the tests started at iteration ``started_by`` or before into C and the test log (waiting for them).
+
+        A test of weights already tested adds nothing to C: its states' multiplicities would count one policy twice.
+        """
         done = []
         while self.in_flight and self.in_flight[0].iteration <= started_by:
             job = self.in_flight.pop(0)
             result = job.pending.result()
-            bugs = result.bugs
-            if bugs:
-                ray.get(self.store.add.remote([self.pool.s_relaxed[i] for i in bugs], bugs, job.test))
-            record = TestRecord.of(job.test, job.iteration, job.env_steps, result)
+            bugs, duplicate_of = result.bugs, self._tested_before(job.digest)
+            if duplicate_of >= 0:
+                log.warning(
+                    "pifuzz: test %d (iteration %d) tested the weights of test %d again; its %d bug states are "
+                    "not added to C again",
+                    job.test,
+                    job.iteration,
+                    duplicate_of,
+                    len(bugs),
+                )
+            elif bugs:
+                self.add_bugs([self.pool.s_relaxed[i] for i in bugs], bugs, job.test)
+            record = TestRecord.of(job.test, job.iteration, job.env_steps, result, job.digest, duplicate_of)
             self.records.append(record)
             self.tb.add_scalar("pifuzz/test_bugs", record.bugs, job.iteration)
             done.append(job.test)
@@ -267,18 +349,73 @@ class GuidedTraining:
         starts = []
         if self.mode == "guided" and unique > 0:
             seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
-            starts = self.store.sample.remote(self.t.starts_batch, seed)  # stays in the object store
+            starts = ray.put(self.c.sample(self.t.starts_batch, seed))  # the runners fetch it from the object store
         self.algo._pifuzz_broadcast = (starts, p)  # for on_env_runners_recreated
         guided.broadcast_starts(self.algo, starts, p)
         return p
 
+    # -- C and its view ------------------------------------------------------
+
+    def add_bugs(self, states: list, pair_ids: list[int], test: int) -> None:
+        """Add the bug states of test ``test`` to C (``BugMultiset.add``), and to its view."""
+        self.c.add(states, pair_ids, test)
+        self._view(lambda store: store.add.remote(states, pair_ids, test))
+
+    def _view(self, call) -> None:
+        """``call(store)`` on the view of C; a dead view is rebuilt from C (it then holds C already)."""
+        try:
+            ray.get(call(self.store), timeout=STORE_TIMEOUT)
+        except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
+            self._rebuild_view(e)
+
+    def _check_view(self) -> None:
+        """Once an iteration: the view of C must answer and agree with C, or it is rebuilt."""
+        try:
+            counts = ray.get(self.store.counts.remote(), timeout=STORE_TIMEOUT)
+        except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
+            self._rebuild_view(e)
+            return
+        if tuple(counts) != (self.c.unique, self.c.total):
+            ray.get(self.store.replace.remote(bugs_table(self.c)), timeout=STORE_TIMEOUT)
+
+    def _rebuild_view(self, e: Exception) -> None:
+        self.store_rebuilds += 1
+        log.warning(
+            "pifuzz: the bug multiset actor %s was lost (%s); rebuilt from the run's C (%d distinct, %d total)",
+            self.store_name,
+            type(e).__name__,
+            self.c.unique,
+            self.c.total,
+        )
+        ray.kill(self.store)
+        self.store_name = f"{self.store_name.split('~')[0]}~{self.store_rebuilds}"  # a new name: never the dead one
+        self.store = get_or_create_bug_store(self.store_name, self.domain, lifetime=None)
+        ray.get(self.store.replace.remote(bugs_table(self.c)), timeout=STORE_TIMEOUT)
+
     # -- checkpoints -----------------------------------------------------------
 
     def checkpoint(self) -> Path:
-        """Write ``checkpoints/iteration_NNNNNN`` atomically, with the policies of the tests in flight."""
+        """Write ``checkpoints/iteration_NNNNNN`` atomically, with the policies of the tests in flight.
+
+        If the write fails (a full disk), nothing of it is left and the error is a one-line ``WriteError``; the
+        older checkpoints are untouched.
+        """
         final = self.out / "checkpoints" / f"iteration_{self.iteration:06d}"
         tmp = final.with_name(f".{final.name}.tmp")
         shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            self._write_checkpoint(tmp)
+            if final.exists():
+                shutil.rmtree(final)
+            os.replace(tmp, final)
+        except BaseException as e:
+            shutil.rmtree(tmp, ignore_errors=True)
+            if isinstance(e, OSError):
+                raise write_error(final, e, "checkpoint not written") from e
+            raise
+        return final
+
+    def _write_checkpoint(self, tmp: Path) -> None:
         tmp.mkdir(parents=True)
         self.algo.save_to_path(str((tmp / ALGORITHM_IN_CHECKPOINT).resolve()))
         save_replay(self.algo, tmp, self.domain)  # DQN: RLlib's checkpoint leaves the replay buffer out
@@ -306,10 +443,6 @@ class GuidedTraining:
             "pool_sha256": self.pool_sha256,
         }
         write_state(tmp, state, self.domain)
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-        return final
 
     def _check_resumable(self, state: dict[str, Any], pool_path) -> None:
         if state["mode"] != self.mode or state["seed"] != self.run.seed:
@@ -322,7 +455,7 @@ class GuidedTraining:
 
     def _save(self, folder: Path, c: pa.Table | None = None) -> None:
         """C (``c``, or the store's), the test log and the train log into ``folder``."""
-        write_parquet(folder / BUGS, ray.get(self.store.table.remote()) if c is None else c)
+        write_parquet(folder / BUGS, bugs_table(self.c) if c is None else c)
         write_log(folder / TEST_LOG, self.domain, self.records)
         self._write_train_log(folder)
 
@@ -334,8 +467,9 @@ class GuidedTraining:
     def _restore(self, ckpt: Path) -> None:
         self.algo.restore_from_path(str((ckpt / ALGORITHM_IN_CHECKPOINT).resolve()))
         restore_replay(self.algo, ckpt, self.domain)
-        c = bugs_table(read_bugs(ckpt / BUGS, self.domain))
-        ray.get(self.store.replace.remote(c))
+        self.c = read_bugs(ckpt / BUGS, self.domain)
+        c = bugs_table(self.c)
+        self._view(lambda store: store.replace.remote(c))
         self.records = read_log(ckpt / TEST_LOG, self.domain)
         self.train_rows = read_train_log(ckpt / TRAIN_LOG, self.domain)
         last = self.train_rows[-1]  # a checkpoint follows an iteration

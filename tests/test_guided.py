@@ -63,7 +63,7 @@ def training(tmp_path, pool_path, mode, resume=False, **overrides):
 def prefill(run, n=10):
     """Put the first ``n`` relaxed states of D into C, so injection can start at once."""
     states = run.pool.s_relaxed[:n]
-    ray.get(run.store.add.remote(states, list(range(n)), -1))
+    run.add_bugs(states, list(range(n)), -1)
     return {state_key(r) for r in canonical(run.domain, states)}
 
 

@@ -1,7 +1,11 @@
-"""The shared bug multiset C of a training run, as a named Ray actor (see ``core.multiset``)."""
+"""The shared bug multiset C of a training run, as a named Ray actor (see ``core.multiset``).
+
+``GuidedTraining`` holds C itself and keeps a ``BugStore`` as a view of it for other readers, rebuilt from its
+own C if the actor is lost."""
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import pyarrow as pa
@@ -31,6 +35,9 @@ class BugStore:
     def counts(self) -> tuple[int, int]:
         """(unique, total) of C."""
         return self._c.unique, self._c.total
+
+    def pid(self) -> int:
+        return os.getpid()
 
     def domain_key(self) -> tuple[str, dict[str, Any]]:
         return self._c.domain.name, self._c.domain.options()

@@ -10,7 +10,7 @@ list<string> (``success``, ``failure`` or ``timeout`` of each of those runs),
 ``env_steps`` int64. Metadata: the header of ``files`` plus ``pifuzz.test``
 (JSON: policy, pool, oracle settings with the verdict, and the summary).
 
-``test-log`` (schema v2): one row per test, the data behind the paper's
+``test-log`` (schema v3; v2 is read): one row per test, the data behind the paper's
 Fig. 1 and Fig. 2: ``test`` int64, ``iteration`` int64 (training iteration),
 ``env_steps`` int64 (training env steps so far), ``expected_reward`` float64
 (mean undiscounted return of ``reset_episodes`` episodes from ordinary
@@ -19,7 +19,11 @@ initial states, ``env.reset(seed)``, NaN if none were run),
 ``bugs`` int64 and ``bug_pair_ids`` list<int64> (under the run's verdict),
 ``bug_pair_ids_by_verdict`` struct<return, return_solved, outcome> of
 list<int64> (under each verdict), ``runs`` int64 and ``oracle_env_steps``
-int64 (what the test spent), ``wall_time`` float64 (s).
+int64 (what the test spent), ``wall_time`` float64 (s), ``policy_sha256``
+string (the digest of the tested weights and filter stats) and
+``duplicate_of`` int64 (the earlier test of the same weights, whose bug
+states this test did not add to C again; -1 if none). A v2 log reads with
+``policy_sha256`` "" and ``duplicate_of`` -1.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from pifuzz_rllib.core.oracle import VERDICTS, PairResult, TestResult
 from pifuzz_rllib.io.files import check_domain, header, read_header, read_parquet, write_parquet
 
 RESULTS_KIND, LOG_KIND, SCHEMA_VERSION = "oracle-results", "test-log", 2
+LOG_VERSION = 3  # (v2 lacked policy_sha256 and duplicate_of)
 
 RESULTS_SCHEMA = pa.schema(
     [
@@ -84,9 +89,19 @@ class TestRecord:
     runs: int
     oracle_env_steps: int
     wall_time: float
+    policy_sha256: str = ""  # the tested weights' digest ("" in a v2 log)
+    duplicate_of: int = -1  # the earlier test of the same weights (its bugs were not added to C again), or -1
 
     @classmethod
-    def of(cls, test: int, iteration: int, env_steps: int, result: TestResult) -> TestRecord:
+    def of(
+        cls,
+        test: int,
+        iteration: int,
+        env_steps: int,
+        result: TestResult,
+        policy_sha256: str = "",
+        duplicate_of: int = -1,
+    ) -> TestRecord:
         return cls(
             test,
             iteration,
@@ -99,6 +114,8 @@ class TestRecord:
             result.runs,
             result.env_steps,
             result.seconds,
+            policy_sha256,
+            duplicate_of,
         )
 
 
@@ -115,8 +132,11 @@ LOG_SCHEMA = pa.schema(
         ("runs", pa.int64()),
         ("oracle_env_steps", pa.int64()),
         ("wall_time", pa.float64()),
+        ("policy_sha256", pa.string()),
+        ("duplicate_of", pa.int64()),
     ]
 )
+LOG_SCHEMA_V2 = pa.schema([f for f in LOG_SCHEMA if f.name not in ("policy_sha256", "duplicate_of")])
 
 
 def read_log(path: str | Path, domain: Domain) -> list[TestRecord]:
@@ -124,12 +144,14 @@ def read_log(path: str | Path, domain: Domain) -> list[TestRecord]:
     path = Path(path)
     if not path.exists():
         return []
-    check_domain(path, read_header(path, LOG_KIND, SCHEMA_VERSION), domain)
-    return [TestRecord(**row) for row in read_parquet(path, LOG_SCHEMA).to_pylist()]
+    meta = read_header(path, LOG_KIND, (2, LOG_VERSION))
+    check_domain(path, meta, domain)
+    schema = LOG_SCHEMA if meta["schema_version"] == str(LOG_VERSION) else LOG_SCHEMA_V2
+    return [TestRecord(**row) for row in read_parquet(path, schema).to_pylist()]
 
 
 def write_log(path: str | Path, domain: Domain, records: list[TestRecord]) -> None:
     """Write the test log ``records`` to ``path`` atomically."""
-    meta = header(LOG_KIND, SCHEMA_VERSION, domain)
+    meta = header(LOG_KIND, LOG_VERSION, domain)
     table = pa.Table.from_pylist([dataclasses.asdict(r) for r in records], schema=LOG_SCHEMA.with_metadata(meta))
     write_parquet(path, table)

@@ -8,7 +8,7 @@ Parquet files and ``config.yaml`` as of that iteration, ``state.parquet`` (mode,
 path and SHA-256), ``policy.parquet`` (the current policy's weights and observation-filter stats)
 and ``in-flight/test_NNNNNN.parquet`` (the policy of each test still in flight).
 
-``train-log`` (schema v2), one row per iteration: see ``TRAIN_SCHEMA``; the header also names the
+``train-log`` (schema v3; v2 is read), one row per iteration: see ``TRAIN_SCHEMA``; the header also names the
 run's ``mode`` and ``seed``. ``run-state`` (v1): one row of ``STATE_SCHEMA``. ``policy`` and
 ``in-flight-test`` (v1): ``TENSOR_SCHEMA`` rows, one per array (name, numeric dtype, shape, bytes);
 an in-flight test's header also holds its ``test``, ``iteration`` and ``env_steps``. Nothing in these
@@ -36,7 +36,7 @@ TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, POLICY_KIND, SCHEMA_VERSION = (
     "policy",
     1,
 )
-TRAIN_LOG_VERSION = 2  # (version 1 lacked bug_start_steps)
+TRAIN_LOG_VERSION = 3  # (version 1 lacked bug_start_steps, version 2 empty_iterations)
 TRAIN_LOG, TEST_LOG, BUGS = "train-log.parquet", "test-log.parquet", "bugs.parquet"  # run folder and checkpoints
 IN_FLIGHT, CONFIG = "in-flight", "config.yaml"  # checkpoints only; the run's resolved config (also in the run folder)
 ALGORITHM_IN_CHECKPOINT, POLICY_IN_CHECKPOINT, STATE_IN_CHECKPOINT = "algorithm", "policy.parquet", "state.parquet"
@@ -59,8 +59,10 @@ TRAIN_SCHEMA = pa.schema(
         ("tests_in_flight", pa.int64()),
         ("seconds", pa.float64()),  # wall time of the iteration, testing bookkeeping included
         ("test_wait_seconds", pa.float64()),  # of which collecting tests (waiting for the oracle, if it is behind)
+        ("empty_iterations", pa.int64()),  # RLlib iterations before this one that sampled nothing (not counted)
     ]
 )
+TRAIN_SCHEMA_V2 = pa.schema([f for f in TRAIN_SCHEMA if f.name != "empty_iterations"])
 
 STATE_SCHEMA = pa.schema(  # the iteration, the p* window and the test count are the logs' last rows
     [
@@ -108,16 +110,19 @@ def write_train_log(path: Path, rows: list[dict], domain: Domain, **extra: str) 
 
 
 def read_train_log(path: str | Path, domain: Domain) -> list[dict]:
-    """The rows of a run's ``train-log.parquet``."""
+    """The rows of a run's ``train-log.parquet`` (a version 2 log reads with ``empty_iterations`` 0)."""
     path = Path(path)
-    check_domain(path, read_header(path, TRAIN_KIND, TRAIN_LOG_VERSION), domain)
+    meta = read_header(path, TRAIN_KIND, (2, TRAIN_LOG_VERSION))
+    check_domain(path, meta, domain)
+    if meta["schema_version"] == "2":
+        return [{**row, "empty_iterations": 0} for row in read_parquet(path, TRAIN_SCHEMA_V2).to_pylist()]
     return read_parquet(path, TRAIN_SCHEMA).to_pylist()
 
 
 def train_log_run(path: str | Path) -> tuple[str, int]:
     """(mode, seed) from a train log's header."""
     path = Path(path)
-    meta = read_header(path, TRAIN_KIND, TRAIN_LOG_VERSION)
+    meta = read_header(path, TRAIN_KIND, (2, TRAIN_LOG_VERSION))
     try:
         return meta["mode"], int(meta["seed"])
     except (KeyError, ValueError):
@@ -125,6 +130,16 @@ def train_log_run(path: str | Path) -> tuple[str, int]:
 
 
 # -- arrays as typed rows ---------------------------------------------------------
+
+
+def arrays_digest(arrays: dict[str, Any]) -> str:
+    """SHA-256 of named arrays (names, dtypes, shapes and bytes, in name order): equal iff the arrays are."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.asarray(arrays[name], order="C")
+        h.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def tensor_table(arrays: dict[str, Any]) -> pa.Table:
@@ -185,10 +200,26 @@ def in_flight_tests(ckpt: Path, domain: Domain) -> list[tuple[int, int, int, dic
 # -- checkpoints ------------------------------------------------------------------------
 
 
+CHECKPOINTS = "checkpoints"
+# What a run folder holds (``pifuzz train --out``): a folder holding anything else is not a run.
+RUN_ENTRIES = frozenset({CONFIG, "pool.parquet", TRAIN_LOG, TEST_LOG, BUGS, "tb", CHECKPOINTS})
+
+
 def latest_checkpoint(out: Path) -> Path | None:
-    """The newest complete checkpoint of the run folder ``out`` (partial ones are dot-named)."""
-    found = sorted((out / "checkpoints").glob("iteration_*"))
+    """The newest complete checkpoint of the run folder ``out`` (partial ones are dot-named, and ignored)."""
+    found = sorted(p for p in (Path(out) / CHECKPOINTS).glob("iteration_*") if p.is_dir())
     return found[-1] if found else None
+
+
+def partial_checkpoints(out: Path) -> list[Path]:
+    """The dot-named folders of checkpoints whose writing did not finish (a full disk, a killed run)."""
+    return sorted((Path(out) / CHECKPOINTS).glob(".iteration_*.tmp"))
+
+
+def foreign_entries(out: Path) -> list[str]:
+    """The entries of the folder ``out`` that no run writes (dot-named temp files aside): if there are any, ``out``
+    is not a run folder."""
+    return sorted(p.name for p in Path(out).iterdir() if p.name not in RUN_ENTRIES and not p.name.startswith("."))
 
 
 def write_state(ckpt: Path, state: dict[str, Any], domain: Domain) -> None:
