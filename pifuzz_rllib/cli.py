@@ -1,14 +1,16 @@
 """The ``pifuzz`` command line.
 
-Bad input (unknown domain, missing or corrupt file, bad config) is reported in
-one line on stderr with exit code 2, without a traceback; outputs are written
-atomically, so a failed run leaves what was on disk untouched.
+Bad input (unknown domain, missing or corrupt file, bad config or flag, an existing or unwritable ``--out``) is
+reported in one line on stderr with exit code 2, without a traceback, before any work starts; work that could not
+be finished (a write that failed on a full disk, oracle workers lost beyond a test's retry budget) in one line
+with exit code 1. Outputs are written atomically, so a failed run leaves what was on disk untouched.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import errno
 import os
 import sys
 import time
@@ -17,7 +19,36 @@ from pathlib import Path
 from pifuzz_rllib.core.errors import PifuzzError
 
 EXIT_BAD_INPUT = 2
+EXIT_INCOMPLETE = 1
 FIGURE_FORMATS = ("png", "pdf", "svg")
+# The flag behind each config override, so that a bad value names the flag, not the config file.
+FLAGS = {
+    "seed": "--seed",
+    "fuzz.pairs": "--pairs",
+    "fuzz.workers": "--workers",
+    "fuzz.solvable_by": "--solvable-by",
+    "fuzz.solvable_runs": "--solvable-runs",
+    "fuzz.guard": "--guard",
+    "oracle.runs": "--runs",
+    "oracle.batch": "--batch",
+    "oracle.discount": "--discount",
+    "oracle.workers": "--workers",
+    "oracle.reset_episodes": "--reset-episodes",
+    "oracle.verdict": "--verdict",
+    "oracle.greedy": "--stochastic",
+    "oracle.early_exit": "--no-early-exit",
+    "train.iterations": "--iterations",
+    "train.test_frequency": "--test-frequency",
+    "train.pool": "--pool",
+    "train.env_runners": "--env-runners",
+}
+# errno values of a disk that refuses writes: reported in one line, wherever the write happened.
+DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG})
+TRUST_HELP = (
+    "also load RLlib Algorithm/RLModule checkpoints, which RLlib reads by unpickling: that runs whatever code the "
+    "checkpoint's files hold, so pass it only for checkpoints you made or trust (pifuzz train checkpoints never "
+    "need it: they are read as typed data)"
+)
 
 
 def _given(options: dict) -> dict:
@@ -25,13 +56,34 @@ def _given(options: dict) -> dict:
     return {k: v for k, v in options.items() if v is not None}
 
 
-def _fuzz_pool(config, policy, address: str | None, quiet: bool):
+def _output_file(path: str, force: bool = False) -> None:
+    """Refuse, before any work, an output file that cannot be written, or one that exists (unless ``force``)."""
+    from pifuzz_rllib.io.atomic import check_writable
+
+    out = Path(path)
+    if out.is_dir():
+        raise PifuzzError(f"{out}: is a folder; --out names a file")
+    if not out.parent.is_dir():
+        raise PifuzzError(f"{out}: output folder does not exist")
+    if out.exists() and not force:
+        raise PifuzzError(f"{out}: exists already; pass --force to replace it, or choose another --out")
+    check_writable(out.parent)
+
+
+def _output_folder(path: str | Path) -> None:
+    """Refuse, before any work, an output folder (or where it would be created) that takes no writes."""
+    from pifuzz_rllib.io.atomic import check_writable, existing_folder
+
+    check_writable(existing_folder(path))
+
+
+def _fuzz_pool(config, policy, address: str | None, quiet: bool, trust: bool = False):
     """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``)."""
     from tqdm import tqdm
 
     domain = config.domain.build()
     spec = config.fuzz.solvable_by
-    reference = None if spec is None else _policy_source(spec, domain.make_env())
+    reference = None if spec is None else _policy_source(spec, domain.make_env(), trust)
     with tqdm(total=config.fuzz.pairs, desc=f"fuzz {domain.name}", unit="pair", disable=quiet) as bar:
 
         def progress(n: int) -> None:
@@ -65,6 +117,7 @@ def _fuzz(args: argparse.Namespace) -> None:
 
     config = load_config(
         args.config,
+        FLAGS,
         **_given(
             {
                 "fuzz.pairs": args.pairs,
@@ -77,11 +130,10 @@ def _fuzz(args: argparse.Namespace) -> None:
         ),
     )
     domain = config.domain.build()
-    policy = _policy_source(args.policy, domain.make_env()) if args.policy else None
-    if not Path(args.out).parent.is_dir():
-        raise PifuzzError(f"{args.out}: output folder does not exist")
+    _output_file(args.out, args.force)
+    policy = _policy_source(args.policy, domain.make_env(), args.trust_pickled_checkpoint) if args.policy else None
     start = time.perf_counter()
-    pool = _fuzz_pool(config, policy, args.address, args.quiet)
+    pool = _fuzz_pool(config, policy, args.address, args.quiet, args.trust_pickled_checkpoint)
     pool.fuzz["policy"] = args.policy
     write_pool(args.out, pool)
     c = pool.fuzz["counters"]
@@ -99,14 +151,15 @@ def _fuzz(args: argparse.Namespace) -> None:
         )
 
 
-def _policy_source(spec: str, env):
-    """What the oracle or fuzzer workers get for ``--policy``: a weight snapshot or a callable."""
+def _policy_source(spec: str, env, trust: bool = False):
+    """What the oracle or fuzzer workers get for ``--policy``: a weight snapshot or a callable (a pickled RLlib
+    checkpoint only with ``trust``: ``--trust-pickled-checkpoint``)."""
     from pifuzz_rllib.core.policies import is_checkpoint, load_callable
 
     if is_checkpoint(spec):
         from pifuzz_rllib.rllib.policy import load_checkpoint
 
-        return load_checkpoint(spec, env.observation_space, env.action_space)
+        return load_checkpoint(spec, env.observation_space, env.action_space, trust_pickle=trust)
     import ray
 
     fn = load_callable(spec)
@@ -118,13 +171,15 @@ def _test(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
     from pifuzz_rllib.core.config import load_config
-    from pifuzz_rllib.distributed.oracle_workers import Oracle
+    from pifuzz_rllib.core.oracle import probe_policy
+    from pifuzz_rllib.core.policies import batched
+    from pifuzz_rllib.distributed.oracle_workers import Oracle, TestIncomplete
     from pifuzz_rllib.distributed.session import start_ray
     from pifuzz_rllib.io.pool import read_pool
-    from pifuzz_rllib.io.results import write_results
 
-    if not Path(args.out).parent.is_dir():
-        raise PifuzzError(f"{args.out}: output folder does not exist")
+    _output_file(args.out, args.force)
+    if args.report:
+        _output_folder(args.report)
     given = {
         "oracle.runs": args.runs,
         "oracle.batch": args.batch,
@@ -138,55 +193,45 @@ def _test(args: argparse.Namespace) -> None:
     given.update({"oracle.early_exit": False} if args.no_early_exit else {})
     given = _given(given)
     if args.config:  # the user's config: the pool must be of its domain
-        config = load_config(args.config, **given)
+        config = load_config(args.config, FLAGS, **given)
         pool = read_pool(args.pool, expect=config.domain.build())
     else:  # the oracle section of the shipped config of the pool's domain (whatever the pool's domain options)
         pool = read_pool(args.pool)
-        config = load_config(pool.domain.name, **given)
+        config = load_config(pool.domain.name, FLAGS, **given)
     oracle_config = config.oracle
     settings = oracle_config.settings(config.seed)
-    source = _policy_source(args.policy, pool.domain.make_env())
+    env = pool.domain.make_env()
+    source = _policy_source(args.policy, env, args.trust_pickled_checkpoint)
+    if callable(source):  # a checkpoint's module was checked against the pool's spaces when it was read
+        probe_policy(batched(source), pool.obs[:64], env.action_space, f"policy {args.policy}", pool.domain.name)
     start_ray(args.address)
     oracle = Oracle(
-        pool, workers=oracle_config.workers, num_cpus=oracle_config.num_cpus, resources=oracle_config.resources
+        pool,
+        workers=oracle_config.workers,
+        num_cpus=oracle_config.num_cpus,
+        resources=oracle_config.resources,
+        retries=oracle_config.retries,
+        stall_timeout=oracle_config.stall_timeout_s,
     )
     with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
         pending = oracle.submit(
             source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}", progress=True
         )
-        result = pending.result(progress=lambda n: bar.update(n - bar.n))
-    from pifuzz_rllib.core.oracle import VERDICTS
-
-    summary = {
-        "pairs": len(result.results),
-        "bugs": len(result.bugs),
-        "runs": result.runs,
-        "env_steps": result.env_steps,
-        "seconds": result.seconds,
-        "expected_reward": result.expected_reward,
-        "bugs_by_verdict": {v: len(result.bugs_by(v)) for v in VERDICTS},
-        "outcomes": result.outcome_counts(),
-    }
-    write_results(
-        args.out,
-        result,
-        pool.domain,
-        {
-            "policy": args.policy,
-            "pool": str(args.pool),
-            "workers": len(oracle.workers),
-            "settings": dataclasses.asdict(settings),
-            "summary": summary,
-        },
-    )
+        try:
+            result, incomplete = pending.result(progress=lambda n: bar.update(n - bar.n)), None
+        except TestIncomplete as e:  # workers lost beyond the test's budget: keep what was tested
+            result, incomplete = e.partial, e
+    _write_test_results(args, pool, oracle, settings, result, incomplete)
+    if incomplete is not None:
+        raise incomplete.with_output(args.out)
     if args.report:
         from pifuzz_rllib.render import write_report
         from pifuzz_rllib.rllib.policy import resolve
 
-        env = pool.domain.make_env()
         policy = resolve(source, env.observation_space, env.action_space, settings.greedy, settings.seed)
         report = write_report(Path(args.report), result, pool, policy, settings, f"policy {args.policy}")
         print(f"report -> {report}", file=sys.stderr)
+    summary = _summary_of(result)
     expected = f", expected reward {result.expected_reward:.2f}" if result.reset_returns else ""
     print(
         f"{summary['pairs']} pairs, {summary['bugs']} bugs ({settings.verdict} verdict), {result.runs} runs, "
@@ -198,6 +243,39 @@ def _test(args: argparse.Namespace) -> None:
         counts = summary["outcomes"][side]
         if sum(counts.values()):
             print(f"{label}: " + ", ".join(f"{n} {o}" for o, n in counts.items()))
+
+
+def _summary_of(result) -> dict:
+    from pifuzz_rllib.core.oracle import VERDICTS
+
+    return {
+        "pairs": len(result.results),
+        "bugs": len(result.bugs),
+        "runs": result.runs,
+        "env_steps": result.env_steps,
+        "seconds": result.seconds,
+        "expected_reward": result.expected_reward,
+        "bugs_by_verdict": {v: len(result.bugs_by(v)) for v in VERDICTS},
+        "outcomes": result.outcome_counts(),
+    }
+
+
+def _write_test_results(args, pool, oracle, settings, result, incomplete) -> None:
+    """The results file of ``pifuzz test``: every pair tested (all of D, or those tested before the workers were
+    lost: the header's ``untested_pairs`` lists the others)."""
+    from pifuzz_rllib.io.results import write_results
+
+    summary = _summary_of(result)
+    if incomplete is not None:
+        summary["untested_pairs"] = incomplete.untested
+    info = {
+        "policy": args.policy,
+        "pool": str(args.pool),
+        "workers": len(oracle.workers),
+        "settings": dataclasses.asdict(settings),
+        "summary": summary,
+    }
+    write_results(args.out, result, pool.domain, info)
 
 
 def _train_pool(config, out: Path, given: str | None, address: str | None, quiet: bool) -> Path:
@@ -221,11 +299,33 @@ def _train_config(args: argparse.Namespace, **options):
     from pifuzz_rllib.rllib.algo_config import check_model
 
     given = {"train.iterations": args.iterations, "train.test_frequency": args.test_frequency, **options}
-    config = load_config(args.config, **_given(given))
+    config = load_config(args.config, FLAGS, **_given(given))
     if config.train is None:
         raise PifuzzError(f"{args.config}: no train section")
     check_model(config.train.model)  # before Ray starts
     return config
+
+
+def _check_run_folder(out: Path, resume: bool) -> None:
+    """Refuse, before Ray starts, a ``--out`` that is not a run folder, one that holds a run (without
+    ``--resume``), one without a checkpoint (with it), and one that takes no writes. Partial checkpoints (dot-named:
+    a write that failed or was killed) count for nothing."""
+    from pifuzz_rllib.io.runs import foreign_entries, latest_checkpoint
+
+    if out.exists() and not out.is_dir():
+        raise PifuzzError(f"{out}: is a file; --out names a run folder")
+    foreign = foreign_entries(out) if out.is_dir() else []
+    if foreign:
+        raise PifuzzError(
+            f"{out}: exists and is not a pifuzz train run folder (it holds {', '.join(foreign[:3])}"
+            f"{', ...' if len(foreign) > 3 else ''}); choose another --out"
+        )
+    ckpt = latest_checkpoint(out)
+    if resume and ckpt is None:
+        raise PifuzzError(f"{out}: no checkpoint to resume from")
+    if not resume and ckpt is not None:
+        raise PifuzzError(f"{out}: holds a run already; pass --resume to continue it, or choose another --out")
+    _output_folder(out)
 
 
 def _train(args: argparse.Namespace) -> None:
@@ -236,8 +336,7 @@ def _train(args: argparse.Namespace) -> None:
 
     config = _train_config(args, seed=args.seed, **{"train.pool": args.pool})
     out = Path(args.out)
-    if out.exists() and not args.resume and (out / "checkpoints").exists():
-        raise PifuzzError(f"{out}: holds a run already; pass --resume to continue it, or choose another --out")
+    _check_run_folder(out, args.resume)
     start_ray(args.address)
     out.mkdir(parents=True, exist_ok=True)
     pool = None if args.resume else _train_pool(config, out, args.pool, args.address, args.quiet)
@@ -296,6 +395,7 @@ def _sweep(args: argparse.Namespace) -> None:
     taken = [trial_dir(out, m, s) for m in args.modes for s in args.seeds if trial_dir(out, m, s).exists()]
     if taken:
         raise PifuzzError(f"{taken[0]}: exists already; choose another --out")
+    _output_folder(out)
     start_ray(args.address)
     if cluster_address(args.address) is None:  # a cluster may grow; a local Ray does not
         _check_trial_fits(config, args.workers)
@@ -330,6 +430,8 @@ def _summary(args: argparse.Namespace) -> None:
     if args.intervals < 1:
         raise PifuzzError(f"--intervals must be at least 1, got {args.intervals}")
     span = None if args.reward_range is None else checked_span(args.reward_range)
+    if args.figure is not None:
+        _output_folder(Path(args.figure).parent)
     runs = [summarise(folder) for folder in run_folders(args.runs)]
     print(markdown_table(runs))
     if has_rewards(runs):
@@ -368,14 +470,14 @@ def _replay(args: argparse.Namespace) -> None:
 
     if Path(args.out).suffix not in (".gif", ".mp4"):
         raise PifuzzError(f"{args.out}: the output must end in .gif or .mp4")
-    if not Path(args.out).parent.is_dir():
-        raise PifuzzError(f"{args.out}: output folder does not exist")
+    _output_file(args.out, force=True)  # a movie is replaced
     if args.every < 1 or args.fps < 1:
         raise PifuzzError("--every and --fps must be at least 1")
     domain, s_relaxed, s = _replay_pair(args.pool, args.pair)
     seed = load_config(args.config or domain.name).seed if args.seed is None else args.seed
     env = domain.make_env()
-    policy = resolve(_policy_source(args.policy, env), env.observation_space, env.action_space, greedy=True)
+    source = _policy_source(args.policy, env, args.trust_pickled_checkpoint)
+    policy = resolve(source, env.observation_space, env.action_space, greedy=True)
     env_seed = run_seed(seed, args.pair, args.run_index)
     pictures, runs = render_pair(domain, s_relaxed, s, env_seed, policy, args.every)
     write_movie(args.out, pictures, args.fps)
@@ -402,7 +504,7 @@ def _scored_policy(args: argparse.Namespace):
     else:
         raise PifuzzError(f"{args.policy}: names no run config of its own; pass --config (e.g. --config lunar-lander)")
     policy = str(spec) if spec.exists() else args.policy
-    return config, _policy_source(policy, config.domain.build().make_env()), policy
+    return config, _policy_source(policy, config.domain.build().make_env(), args.trust_pickled_checkpoint), policy
 
 
 def _score(args: argparse.Namespace) -> None:
@@ -468,8 +570,8 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, help="seed (overrides seed)")
     f.add_argument(
         "--policy",
-        help="the policy of the p_policy mutations: an RLlib checkpoint directory (its "
-        "actions are sampled) or MODULE:FUNCTION (obs -> action)",
+        help="the policy of the p_policy mutations: a checkpoint folder (its actions are sampled; "
+        "see --trust-pickled-checkpoint) or MODULE:FUNCTION (obs -> action)",
     )
     f.add_argument("--workers", type=int, help="parallel fuzzer runs on Ray (overrides fuzz.workers)")
     f.add_argument(
@@ -487,13 +589,20 @@ def parser() -> argparse.ArgumentParser:
         help="apply the domain's π-fuzz guard (fuzz.guard; lunar-lander: the lander at least H/6 above the pad)",
     )
     f.add_argument("--address", help="Ray cluster to run the workers on (default: a local Ray)")
-    f.add_argument("--out", required=True, help="output Parquet file")
+    f.add_argument("--out", required=True, help="output Parquet file (refused if it exists, unless --force)")
+    f.add_argument("--force", action="store_true", help="replace an existing --out")
+    f.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
     f.add_argument("--quiet", action="store_true", help="no progress bar")
     f.set_defaults(run=_fuzz)
 
     t = sub.add_parser("test", help="test a policy on a pool with the oracle")
     t.add_argument("--pool", required=True, help="a pool Parquet file (pifuzz fuzz)")
-    t.add_argument("--policy", required=True, help="an RLlib checkpoint directory, or MODULE:FUNCTION (obs -> action)")
+    t.add_argument(
+        "--policy",
+        required=True,
+        help="a pifuzz train checkpoint folder, an RLlib checkpoint folder (with --trust-pickled-checkpoint), "
+        "or MODULE:FUNCTION (obs -> action)",
+    )
     t.add_argument(
         "--config",
         help="run config whose oracle section gives the defaults (default: the shipped config of the pool's domain)",
@@ -515,7 +624,11 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--batch", type=int, help="live episodes per worker (oracle.batch)")
     t.add_argument("--reset-episodes", type=int, help="episodes from resets for the expected reward")
     t.add_argument("--address", help="Ray cluster to join (default: a local Ray)")
-    t.add_argument("--out", required=True, help="output Parquet file, one row per pair")
+    t.add_argument(
+        "--out", required=True, help="output Parquet file, one row per pair (refused if it exists, unless --force)"
+    )
+    t.add_argument("--force", action="store_true", help="replace an existing --out")
+    t.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
     t.add_argument(
         "--report",
         metavar="DIR",
@@ -581,6 +694,7 @@ def parser() -> argparse.ArgumentParser:
     y.add_argument("--every", type=int, default=1, help="keep every K-th frame (long episodes)")
     y.add_argument("--fps", type=int, default=25, help="frames per second of the movie")
     y.add_argument("--out", required=True, help="output .gif, or .mp4 (through imageio's ffmpeg)")
+    y.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
     y.set_defaults(run=_replay)
 
     c = sub.add_parser(
@@ -594,6 +708,7 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=int, help="seeds the episodes (default: the run config's seed)")
     c.add_argument("--config", help="run config naming the domain (default: the checkpoint's own config.yaml)")
     c.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
+    c.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
     c.set_defaults(run=_score)
 
     pool = sub.add_parser("pool", help="inspect pool files").add_subparsers(dest="pool_command", required=True)
@@ -609,13 +724,20 @@ def main(argv: list[str] | None = None) -> int:
         args.run(args)
     except PifuzzError as e:
         print(f"pifuzz: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return e.exit_code
     except KeyboardInterrupt:
         print("pifuzz: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # stdout closed early (`pifuzz summary ... | head`): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit flush cannot fail
         return 1
+    except OSError as e:  # a write outside pifuzz's own writers (RLlib's checkpoint, TensorBoard) on a full disk
+        from pifuzz_rllib.io.atomic import os_errno, reason
+
+        if os_errno(e) not in DISK_ERRNOS:
+            raise
+        print(f"pifuzz: error: {e.filename or 'a write failed'}: {reason(e)}", file=sys.stderr)
+        return EXIT_INCOMPLETE
     return 0
 
 

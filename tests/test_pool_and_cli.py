@@ -258,7 +258,7 @@ def test_a_failed_fuzz_keeps_the_existing_output(tmp_path, capsys):
     path = write_config(
         tmp_path, "domain: {name: goto-object}\nfuzz: {pairs: 3, ct: 1.0e9, fmb: 3, stall_iterations: 5}\n"
     )
-    code, err = run_cli(capsys, "fuzz", "--config", str(path), "--out", str(out), "--quiet")
+    code, err = run_cli(capsys, "fuzz", "--config", str(path), "--out", str(out), "--force", "--quiet")
     assert_one_line_error(code, err, "found 0 of 3 pairs")
     assert out.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml", "pool.parquet"]

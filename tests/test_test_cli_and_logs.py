@@ -102,7 +102,7 @@ def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, g
 @pytest.mark.parametrize(
     "policy, fragment",
     [
-        ("out_of_range", "do not fit the action space Discrete(7)"),
+        ("out_of_range", "policy action 9 is outside the action space Discrete(7) (actions 0 to 6)"),
         ("crashes", "raised ValueError: no such layer"),
     ],
 )
@@ -133,7 +133,7 @@ def test_zero_runs_is_refused(capsys, goto_pool, policies, tmp_path):
         ]
     )
     assert code == EXIT_BAD_INPUT
-    assert "oracle.runs: Input should be greater than or equal to 1" in capsys.readouterr().err
+    assert "--runs: Input should be greater than or equal to 1 (got 0)" in capsys.readouterr().err
 
 
 # -- the test log ---------------------------------------------------------------------
