@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import os
+import signal
 import time
 
 import numpy as np
 import pytest
+import ray
 import toy
 
 from pifuzz_rllib.core import domains
@@ -13,7 +17,7 @@ from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool, fuzz
 from pifuzz_rllib.core.oracle import OracleSettings
-from pifuzz_rllib.distributed.oracle_workers import Oracle
+from pifuzz_rllib.distributed.oracle_workers import Oracle, TestIncomplete
 
 SETTINGS = OracleSettings(runs=3, seed=1, batch=8)
 
@@ -58,20 +62,6 @@ def test_a_test_runs_asynchronously_and_is_collected_when_ready(line_oracles):
     assert pending.ready() and result.bugs
 
 
-def test_a_worker_killed_mid_test_is_restarted_and_its_shard_retried(line_oracles):
-    import ray
-
-    _, two = line_oracles
-    reference = two.test(slow_trap, SETTINGS)
-    pending = two.submit(slow_trap, SETTINGS)
-    time.sleep(0.3)
-    ray.kill(two.workers[0], no_restart=False)
-    result = pending.result(timeout=120)
-    assert verdicts(result) == verdicts(reference)
-    assert [r.pair_id for r in result.results] == list(range(10))  # nothing counted twice
-    assert result.runs == reference.runs
-
-
 def test_a_policy_error_in_a_worker_reaches_the_caller_as_one_line(line_oracles):
     def broken(obs):
         raise KeyError("layer_3")
@@ -105,8 +95,6 @@ def test_workers_that_cannot_be_placed_are_an_error_not_a_hang(ray_session):
 
 
 def test_the_pool_is_put_in_the_object_store_once(ray_session, monkeypatch):
-    import ray
-
     puts = []
     real_put = ray.put
     monkeypatch.setattr(ray, "put", lambda value, **kw: puts.append(value) or real_put(value, **kw))
@@ -141,3 +129,134 @@ def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_sessi
     assert verdicts(one.test(snapshot, settings)) == verdicts(two.test(snapshot, settings))
     one.shutdown()
     two.shutdown()
+
+
+# -- faults: each test has its own retry budget ---------------------------------------
+
+
+def kill(worker) -> None:
+    """SIGKILL a worker's process (its pid answers in its own concurrency group, also while it tests)."""
+    os.kill(ray.get(worker.pid.remote(), timeout=120), signal.SIGKILL)
+
+
+def test_workers_killed_in_test_after_test_never_end_the_oracle(line_oracles):
+    """A worker killed mid-test is replaced and its shard redone: the verdicts of no fault, nothing counted twice.
+    More deaths than one test's budget, one per test, never end the oracle: each test has its own budget."""
+    _, two = line_oracles
+    reference = two.test(slow_trap, SETTINGS)
+    replaced, budget, two.retries = two.replaced, two.retries, 1
+    try:
+        for _ in range(2):  # the same slot each time: its replacement too
+            pending = two.submit(slow_trap, SETTINGS)
+            time.sleep(0.3)
+            kill(two.workers[0])
+            result = pending.result(timeout=300)
+            assert pending.deaths == 1
+            assert verdicts(result) == verdicts(reference) and result.runs == reference.runs
+            assert [r.pair_id for r in result.results] == list(range(10))
+    finally:
+        two.retries = budget
+    assert two.replaced == replaced + 2
+
+
+def test_a_test_whose_workers_die_beyond_its_budget_names_the_pairs_not_tested(line_oracles):
+    _, oracle = line_oracles
+    budget, oracle.retries = oracle.retries, 1
+    try:
+        pending = oracle.submit(slow_trap, SETTINGS)
+        first = oracle.workers[0]
+        time.sleep(0.3)
+        kill(first)
+        deadline = time.monotonic() + 300
+        while pending.tested != [1, 3, 5, 7, 9] or oracle.workers[0] is first:  # worker 1's shard is back
+            assert time.monotonic() < deadline
+            pending.ready()
+            time.sleep(0.1)
+        kill(oracle.workers[0])  # the replacement, as it starts worker 0's shard again
+        with pytest.raises(TestIncomplete) as err:
+            pending.result(timeout=300)
+    finally:
+        oracle.retries = budget
+    message = str(err.value)
+    assert message.startswith("test of policy: oracle workers died 2 times (retry budget 1 per test; last: ")
+    assert message.endswith("; 5 of 10 pairs not tested: 0, 2, 4, 6, 8") and "\n" not in message
+    assert err.value.untested == [0, 2, 4, 6, 8]
+    assert [r.pair_id for r in err.value.partial.results] == [1, 3, 5, 7, 9]  # what was tested is kept
+
+
+def test_a_worker_that_hangs_is_given_up_after_the_stall_timeout(line_oracles):
+    one, _ = line_oracles
+    pid = ray.get(one.workers[0].pid.remote())
+    os.kill(pid, signal.SIGSTOP)  # a frozen process: alive to Ray, but it settles nothing
+    try:
+        start = time.monotonic()
+        with pytest.raises(TestIncomplete) as err:
+            one.submit(toy.forward, SETTINGS).result(stall_timeout=3)
+        assert time.monotonic() - start < 60
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert str(err.value) == (
+        "test of policy: no pair was settled for 3 s (a worker hangs or cannot be placed); "
+        "10 of 10 pairs not tested: 0-9"
+    )
+
+
+SLOW_GOTO = """
+import os
+import time
+
+def slow(obs):
+    open(os.path.join({pids!r}, str(os.getpid())), "w").close()  # where it runs
+    time.sleep(0.05)
+    return 2
+"""
+
+
+def test_pifuzz_test_writes_the_pairs_tested_when_its_workers_are_lost(ray_session, capsys, tmp_path):
+    import threading
+
+    import pyarrow.parquet as pq
+    import yaml
+
+    from pifuzz_rllib.cli import main
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.io.pool import write_pool
+
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    (tmp_path / "slow_goto.py").write_text(SLOW_GOTO.format(pids=str(pids)))
+    config = load_config("goto-object")
+    write_pool(tmp_path / "pool.parquet", fuzz(config.domain.build(), config.fuzz.model_copy(update={"pairs": 8}), 0))
+    raw = yaml.safe_load(config.model_dump_json())
+    raw["oracle"].update(retries=0, runs=2, batch=4, num_cpus=0.25)
+    (tmp_path / "no-retries.yaml").write_text(yaml.safe_dump(raw))
+    killed, done = [], threading.Event()
+
+    def killer() -> None:  # the first worker seen running the policy (not this process, where it is probed)
+        while not killed and not done.is_set():
+            for p in pids.iterdir():
+                if int(p.name) != os.getpid():
+                    os.kill(int(p.name), signal.SIGKILL)
+                    killed.append(int(p.name))
+                    break
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=killer)
+    thread.start()
+    out = tmp_path / "results.parquet"
+    argv = ["test", "--pool", str(tmp_path / "pool.parquet"), "--policy", f"{tmp_path / 'slow_goto.py'}:slow"]
+    argv += ["--config", str(tmp_path / "no-retries.yaml"), "--workers", "2", "--out", str(out), "--quiet"]
+    try:
+        code = main(argv)
+    finally:
+        done.set()
+        thread.join()
+    err = capsys.readouterr().err.strip()
+    assert killed and code == 1, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "oracle workers died 1 times (retry budget 0 per test" in err and f"pairs tested -> {out}" in err
+    table = pq.read_table(out)
+    tested = table.column("pair_id").to_pylist()
+    untested = json.loads(table.schema.metadata[b"pifuzz.test"])["summary"]["untested_pairs"]
+    assert sorted(tested + untested) == list(range(8)) and untested
+    assert f"{len(untested)} of 8 pairs not tested" in err

@@ -202,6 +202,11 @@ class PendingTest:
     def ready(self) -> bool:
         return self._poll(0)
 
+    @property
+    def tested(self) -> list[int]:
+        """The pair ids whose shard has come back so far."""
+        return sorted(i for s in self._shards if s.part is not None for i in s.pair_ids)
+
     def result(
         self,
         timeout: float | None = None,
