@@ -109,8 +109,11 @@ def _metric(result: dict, key: str, default: float) -> float:
     return default if value is None else float(value)
 
 
-def sampled_steps(result: dict) -> float:
-    """The env steps an RLlib iteration sampled (0 if none: RLlib reports NaN when no runner sampled)."""
+def sampled_steps(result: dict, lifetime_before: int) -> float:
+    """The env steps an RLlib iteration sampled (0 if none: RLlib reports NaN when no runner sampled), or, if
+    the result does not say, the growth of the lifetime count since ``lifetime_before``."""
+    if "num_env_steps_sampled" not in result.get("env_runners", {}):
+        return _metric(result, "num_env_steps_sampled_lifetime", lifetime_before) - lifetime_before
     n = _metric(result, "num_env_steps_sampled", math.nan)
     return 0.0 if math.isnan(n) else n
 
@@ -205,7 +208,7 @@ class GuidedTraining:
         result = self.algo.train()
         returns, bug_starts, bug_start_steps = guided.collect_runner_stats(self.algo)
         self._check_view()
-        if sampled_steps(result) <= 0:
+        if sampled_steps(result, self.env_steps) <= 0:
             return self._empty(returns)
         self.iteration += 1
         self.env_steps = int(_metric(result, "num_env_steps_sampled_lifetime", self.env_steps))

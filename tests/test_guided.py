@@ -153,11 +153,11 @@ def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path)
     assert [r.iteration for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain)] == [2, 4]
 
 
-def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_path):
+def test_a_killed_env_runner_gets_the_last_broadcast_again_and_its_empty_iterations_do_not_count(tmp_path, pool_path):
     def probe(runner):
         return os.getpid(), [len(e.get_wrapper_attr("starts")) for e in guided.sub_envs(runner)]
 
-    run = training(tmp_path, pool_path, "guided", **{"train.iterations": 10})
+    run = training(tmp_path, pool_path, "guided", **{"train.iterations": 10, "train.test_frequency": 0.1})
     try:
         prefill(run)
         run.iterate()
@@ -165,11 +165,11 @@ def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_pat
         ((pid, sizes),) = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
         assert sizes == [run.t.starts_batch] * 2
         os.kill(pid, signal.SIGKILL)
-        # RLlib notices the dead runner in train() and restarts the actor; on a loaded machine the restart
-        # can outlast many train() calls (10 were not enough once), so the bound is time, not calls.
+        # RLlib notices the dead runner in train() and restarts the actor; meanwhile its iterations sample nothing.
+        # On a loaded machine the restart can outlast many train() calls, so the bound is time, not calls.
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline:
-            run.algo.train()
+            run.iterate()
             now = run.algo.env_runner_group.foreach_env_runner(probe, local_env_runner=False)
             if now and now[0][0] != pid:
                 break
@@ -177,6 +177,43 @@ def test_a_recreated_env_runner_gets_the_last_broadcast_again(tmp_path, pool_pat
         run.stop()
     ((new_pid, sizes),) = now
     assert new_pid != pid and sizes == [run.t.starts_batch] * 2  # re-sent by on_env_runners_recreated
+    rows = read_train_log(tmp_path / "run" / "train-log.parquet", run.domain)
+    assert [r["iteration"] for r in rows] == list(range(1, len(rows) + 1))
+    assert all(n > 0 for n in np.diff([0] + [r["env_steps"] for r in rows]))  # every counted iteration sampled
+    assert sum(r["empty_iterations"] for r in rows) >= 1  # the ones that did not are logged, not counted
+    assert [r.iteration for r in run.records] == list(range(1, len(run.records) + 1))  # a test per counted one
+    assert all(r.duplicate_of == -1 for r in run.records)  # each of new weights
+
+
+def test_a_test_of_weights_already_tested_adds_nothing_to_c(tmp_path, pool_path):
+    still = {"train.iterations": 2, "train.test_frequency": 0.5, "train.hyperparameters.lr": 0.0}  # never learns
+    # Discounted, an earlier crash from s' is a lower return: the untrained policy of seed 1 has bugs (6 on this pool).
+    run = training(tmp_path, pool_path, "standard", **still, **{"seed": 1, "oracle.runs": 1, "oracle.discount": 0.9})
+    try:
+        run.train()
+    finally:
+        run.stop()
+    first, second = read_log(tmp_path / "run" / "test-log.parquet", run.domain)
+    assert first.policy_sha256 == second.policy_sha256 and (first.duplicate_of, second.duplicate_of) == (-1, 0)
+    assert second.bug_pair_ids == first.bug_pair_ids and first.bugs > 0  # the same weights, the same verdicts
+    c = read_bugs(tmp_path / "run" / "bugs.parquet", run.domain)
+    assert c.total == c.unique == first.bugs  # found once, not twice
+
+
+def test_a_killed_bug_multiset_actor_is_rebuilt_from_c_and_the_run_goes_on(tmp_path, pool_path):
+    run = training(tmp_path, pool_path, "guided")  # L = 4, a test every 2
+    try:
+        prefill(run)
+        run.iterate()
+        os.kill(ray.get(run.store.pid.remote()), signal.SIGKILL)
+        run.train()
+        view = ray.get(run.store.table.remote())
+    finally:
+        run.stop()
+    assert run.iteration == 4 and run.store_rebuilds == 1
+    c = read_bugs(tmp_path / "run" / "bugs.parquet", run.domain)
+    assert bugs_table(c).equals(view)  # the rebuilt view holds C
+    assert c.total == 10 + sum(r.bugs for r in read_log(tmp_path / "run" / "test-log.parquet", run.domain))
 
 
 def test_the_seed_decides_the_run_whenever_checkpoints_are_written(tmp_path, pool_path):

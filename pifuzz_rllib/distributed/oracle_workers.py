@@ -144,9 +144,21 @@ class PendingTest:
         self._oracle, self._args, self._shards, self._name = oracle, args, shards, name
         self._counter, self._retries, self.deaths = counter, retries, 0
         self._started = time.perf_counter()
-        self._progress_at, self._settled = time.monotonic(), 0
+        self._progress_at, self._base = time.monotonic(), self._count()
+        self._settled = self._base
         for shard in shards:
             self._run(shard)
+
+    def _count(self) -> int | None:
+        """The oracle's count of settled pairs (shared by its tests), or None if its counter is lost."""
+        if self._counter is None:
+            return None
+        try:
+            return ray.get(self._counter.get.remote(), timeout=30)
+        except (ray.exceptions.RayError, TimeoutError):
+            self._oracle.lost_counter(self._counter)
+            self._counter = None  # progress unknown: only finished shards count as progress now
+            return None
 
     def _run(self, shard: _Shard) -> None:
         shard.worker = self._oracle.worker(shard.slot)
@@ -188,16 +200,13 @@ class PendingTest:
             raise
 
     def _settled_now(self) -> int | None:
-        if self._counter is None:
-            return None
-        try:
-            n = ray.get(self._counter.get.remote(), timeout=30)
-        except (ray.exceptions.RayError, TimeoutError):
-            self._counter = None  # progress unknown: only finished shards count as progress now
+        """Pairs settled since the test started (by any test of the oracle running meanwhile, too)."""
+        n = self._count()
+        if n is None or self._base is None:
             return None
         if n != self._settled:
             self._settled, self._progress_at = n, time.monotonic()
-        return n
+        return n - self._base
 
     def ready(self) -> bool:
         return self._poll(0)
@@ -220,19 +229,16 @@ class PendingTest:
         """
         stall = self._oracle.stall_timeout if stall_timeout is None else stall_timeout
         deadline = None if timeout is None else time.monotonic() + timeout
-        try:
-            while not self._poll(0.5):
-                n = self._settled_now()
-                if progress is not None and n is not None:
-                    progress(n)
-                now = time.monotonic()
-                if now - self._progress_at > stall:
-                    raise self._incomplete(f"no pair was settled for {stall:g} s (a worker hangs or cannot be placed)")
-                if deadline is not None and now > deadline:
-                    raise self._incomplete(f"not done within {timeout:g} s")
-            return self._merged()
-        finally:
-            self._oracle.forget(self._counter)
+        while not self._poll(0.5):
+            n = self._settled_now()
+            if progress is not None and n is not None:
+                progress(min(n, sum(len(s.pair_ids) for s in self._shards)))
+            now = time.monotonic()
+            if now - self._progress_at > stall:
+                raise self._incomplete(f"no pair was settled for {stall:g} s (a worker hangs or cannot be placed)")
+            if deadline is not None and now > deadline:
+                raise self._incomplete(f"not done within {timeout:g} s")
+        return self._merged()
 
     def _merged(self) -> TestResult:
         parts = [s.part for s in self._shards if s.part is not None]
@@ -287,7 +293,7 @@ class Oracle:
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
         # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
         self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
-        self._counters: list = []
+        self._counter = Counter.remote()  # pairs settled, by all tests: progress, and stalls
         self.replaced = 0  # workers replaced after a death, over the oracle's life
         k = workers or default_workers(num_cpus)
         self.workers = [OracleWorker.options(**self._options).remote(pool.domain) for _ in range(k)]
@@ -310,10 +316,11 @@ class Oracle:
             self.workers[slot] = OracleWorker.options(**self._options).remote(self.pool.domain)
             self.replaced += 1
 
-    def forget(self, counter) -> None:
-        if counter is not None and counter in self._counters:
-            self._counters.remove(counter)
+    def lost_counter(self, counter) -> None:
+        """A new counter for the next tests, unless another test has replaced the lost one already."""
+        if self._counter is counter:
             ray.kill(counter)
+            self._counter = Counter.remote()
 
     def submit(
         self,
@@ -328,15 +335,15 @@ class Oracle:
         ``policy``: a callable, ``MODULE:FUNCTION``, a checkpoint path or a
         ``PolicySnapshot``. ``reset_episodes`` episodes from ordinary initial
         states (seeds spawned from ``settings.seed``) estimate the expected reward.
-        Workers count the pairs they settle: ``PendingTest.result`` tells ``progress`` and notices a stall.
-        (``progress`` is kept for callers that set it; the count is always kept.)
+        Workers count the pairs they settle on the oracle's counter: ``PendingTest.result`` tells its
+        ``progress`` callback and notices a stall (``progress`` is kept for callers that set it; the count is
+        always kept).
         """
         del progress
         source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
         k = len(self.workers)
         seeds = reset_seeds(settings.seed, reset_episodes)
-        counter = Counter.remote()
-        self._counters.append(counter)
+        counter = self._counter
         # D travels as a ref inside a list: a worker fetches it once, a new worker again.
         shards = [_Shard(i, self.pair_ids[i::k], seeds[i::k]) for i in range(k)]
         return PendingTest(self, ([self._pool_ref], source, settings, name), shards, name, counter, self.retries)
@@ -348,6 +355,4 @@ class Oracle:
     def shutdown(self) -> None:
         for w in self.workers:
             ray.kill(w)
-        for c in self._counters:
-            ray.kill(c)
-        self._counters = []
+        ray.kill(self._counter)

@@ -19,6 +19,7 @@ import subprocess
 import sys
 
 import ray
+from ray._raylet import AuthenticationMode, AuthenticationTokenLoader, Config, get_authentication_mode
 
 from pifuzz_rllib.core.errors import PifuzzError
 
@@ -33,6 +34,18 @@ def cluster_address(address: str | None = None) -> str | None:
 def local_auth_env() -> dict[str, str]:
     """The environment of a new local Ray: token authentication with a fresh 256-bit token."""
     return {AUTH_MODE: "token", AUTH_TOKEN: secrets.token_hex(32)}
+
+
+def use_local_auth() -> None:
+    """Token authentication with a fresh token for the Ray this process is about to start, in its environment
+    (the Ray processes inherit it) and in Ray's config of this process, which read ``RAY_AUTH_MODE`` when Ray was
+    imported."""
+    os.environ.pop(AUTH_TOKEN_PATH, None)
+    os.environ.update(local_auth_env())
+    Config.initialize("")  # RayConfig again from the environment (ray._raylet: Ray's own test helpers do this)
+    AuthenticationTokenLoader.instance().reset_cache()
+    if get_authentication_mode() != AuthenticationMode.TOKEN:
+        raise PifuzzError("cannot enable Ray's token authentication for a local Ray (RAY_AUTH_MODE=token)")
 
 
 def start_ray(address: str | None = None, num_cpus: int | None = None) -> None:
@@ -50,8 +63,7 @@ def start_ray(address: str | None = None, num_cpus: int | None = None) -> None:
         if address:
             ray.init(address=address, log_to_driver=True)
         else:  # "local": without it ray.init() joins any Ray it finds running on this machine
-            os.environ.pop(AUTH_TOKEN_PATH, None)
-            os.environ.update(local_auth_env())
+            use_local_auth()
             ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
             start_watchdog()
     except (ConnectionError, ValueError, RuntimeError) as e:
