@@ -148,7 +148,11 @@ def _test(args: argparse.Namespace) -> None:
     source = _policy_source(args.policy, pool.domain.make_env())
     start_ray(args.address)
     oracle = Oracle(
-        pool, workers=oracle_config.workers, num_cpus=oracle_config.num_cpus, resources=oracle_config.resources
+        pool,
+        workers=oracle_config.workers,
+        num_cpus=oracle_config.num_cpus,
+        resources=oracle_config.resources,
+        start_timeout=oracle_config.start_timeout,
     )
     with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
         pending = oracle.submit(
@@ -175,6 +179,8 @@ def _test(args: argparse.Namespace) -> None:
             "policy": args.policy,
             "pool": str(args.pool),
             "workers": len(oracle.workers),
+            "worker_nodes": result.worker_nodes,
+            "shards_moved": result.shards_moved,
             "settings": dataclasses.asdict(settings),
             "summary": summary,
         },

@@ -146,8 +146,9 @@ class GuidedTraining:
         algo_config = algorithm_config(run, register_training_env(self.domain, run.seed), callbacks)
         self.store = get_or_create_bug_store(f"pifuzz-bugs-{os.getpid()}-{id(self)}", self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
+        o = run.oracle
         self.oracle = Oracle(
-            self.pool, workers=run.oracle.workers, num_cpus=run.oracle.num_cpus, resources=run.oracle.resources
+            self.pool, workers=o.workers, num_cpus=o.num_cpus, resources=o.resources, start_timeout=o.start_timeout
         )
         self.settings = run.oracle.settings(run.seed)
         self.tb = SummaryWriter(str(self.out / "tb"))

@@ -93,6 +93,9 @@ class OracleConfig(_Strict):
     )
     num_cpus: float = Field(1.0, ge=0, description="CPUs each worker reserves")
     resources: dict[str, float] = Field(default_factory=dict, description="custom resources, e.g. {oracle: 1}")
+    start_timeout: float = Field(
+        120.0, gt=0, description="seconds the workers may take to be placed (an autoscaler's node boot included)"
+    )
     reset_episodes: int = Field(20, ge=0, description="episodes from ordinary resets for the expected reward")
 
     def settings(self, seed: int) -> OracleSettings:

@@ -365,6 +365,8 @@ class TestResult:
     reset_outcomes: list[str]  # and their outcomes
     env_steps: int  # oracle episodes' steps (restores not counted)
     seconds: float  # wall time of the whole test
+    worker_nodes: list[str] = dataclasses.field(default_factory=list)  # the node of each shard's worker
+    shards_moved: int = 0  # shards taken over by another worker after theirs was lost with its node
 
     @property
     def bugs(self) -> list[int]:

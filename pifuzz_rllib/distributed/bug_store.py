@@ -10,6 +10,7 @@ import ray
 from pifuzz_rllib.core.domains.base import Domain, StateRecord
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.multiset import BugMultiset
+from pifuzz_rllib.distributed.progress import on_driver_node
 from pifuzz_rllib.io.bugs import bugs_from_table, bugs_table
 
 
@@ -58,7 +59,7 @@ def get_or_create_bug_store(
     an existing store of another domain or options raises ``PifuzzError``, and
     so does a store that does not answer within ``timeout`` seconds.
     """
-    opts: dict[str, Any] = {"name": name, "get_if_exists": True, "lifetime": lifetime}
+    opts: dict[str, Any] = {"name": name, "get_if_exists": True, "lifetime": lifetime, **on_driver_node()}
     if namespace is not None:
         opts["namespace"] = namespace
     store = BugStore.options(**opts).remote(domain)

@@ -19,7 +19,7 @@ import torch
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.fuzzer import Pool, fuzz
-from pifuzz_rllib.distributed.progress import Counter, gather
+from pifuzz_rllib.distributed.progress import Counter, gather, on_driver_node
 from pifuzz_rllib.rllib.policy import per_observation, resolve
 
 
@@ -91,7 +91,7 @@ def fuzz_on_workers(
     ``policy``, ``reference``: as ``fuzz_from`` takes them.
     """
     seeds = shard_seeds(seed, workers)
-    found = Counter.remote()
+    found = Counter.options(**on_driver_node()).remote()
     refs = [
         _shard.remote(domain, settings.model_copy(update={"pairs": n}), s, policy, found, reference)
         for n, s in zip(shard_sizes(settings.pairs, workers), seeds)

@@ -8,7 +8,9 @@ once with a ``PendingTest``; training keeps going and collects the result when
 retried (``max_restarts`` / ``max_task_retries``): a shard's result is
 returned once, so nothing is counted twice. ``resources`` (e.g.
 ``{"oracle": 1}``) places the workers on the cluster nodes that offer it, so
-oracle capacity scales apart from the learners.
+oracle capacity scales apart from the learners. A worker lost with its node
+(whose restart may find no capacity left) is dropped, and its shard moves to
+a worker still alive; a test with no worker left fails in one line.
 """
 
 from __future__ import annotations
@@ -25,10 +27,11 @@ from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, reset_seeds
-from pifuzz_rllib.distributed.progress import Counter, gather
+from pifuzz_rllib.distributed.progress import Counter, gather, on_driver_node
 from pifuzz_rllib.rllib.policy import PolicySnapshot, resolve
 
 RETRIES = 3
+NODE_POLL_S = 1.0  # how often a test in flight checks that its workers' nodes are alive
 
 
 @ray.remote
@@ -70,17 +73,25 @@ class OracleWorker:
             "reset_outcomes": reset_outcomes,
             "reset_steps": reset_steps,
             "seconds": time.perf_counter() - start,
+            "node_id": self.node_id(),
         }
 
     def pid(self) -> int:
         return os.getpid()
 
+    def node_id(self) -> str:
+        return ray.get_runtime_context().get_node_id()
+
 
 class PendingTest:
-    """A test in flight; ``result()`` gathers it."""
+    """A test in flight, one shard per worker; ``result()`` gathers it."""
 
-    def __init__(self, refs: list, started: float, counter=None):
-        self._refs, self._started, self._counter = refs, started, counter
+    def __init__(self, oracle: Oracle, shards: list[tuple], started: float, counter=None):
+        """``shards``: the arguments of ``OracleWorker.test`` per shard, in the order of ``oracle.workers``."""
+        self._oracle, self._shards, self._started, self._counter = oracle, shards, started, counter
+        self._workers = list(oracle.workers)
+        self._refs = [w.test.remote(*args) for w, args in zip(self._workers, shards)]
+        self._moved = 0
 
     def ready(self) -> bool:
         done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
@@ -88,7 +99,18 @@ class PendingTest:
 
     def result(self, timeout: float | None = None, progress: Callable[[int], Any] | None = None) -> TestResult:
         """Wait for the test; ``progress(n)`` is told the number of pairs with a verdict meanwhile."""
-        parts = gather(self._refs, self._counter, progress, timeout)
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self.ready():  # watch the workers' nodes while the shards run
+            ray.wait(self._refs, num_returns=len(self._refs), timeout=NODE_POLL_S)
+            self._move_lost_shards()
+            if progress is not None and self._counter is not None:
+                progress(min(len(self._oracle.pair_ids), ray.get(self._counter.get.remote())))
+            if deadline is not None and time.monotonic() > deadline:
+                break  # gather raises ray's GetTimeoutError
+        parts = gather(self._refs, timeout=0 if deadline is not None and not self.ready() else None)
+        for worker, part in zip(self._workers, parts):  # Ray may have restarted a worker on another node
+            if worker in self._oracle.nodes:
+                self._oracle.nodes[worker] = part["node_id"]
         results = sorted((r for p in parts for r in p["results"]), key=lambda r: r.pair_id)
         return TestResult(
             results=results,
@@ -96,7 +118,28 @@ class PendingTest:
             reset_outcomes=[x for p in parts for x in p["reset_outcomes"]],
             env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
             seconds=time.perf_counter() - self._started,
+            worker_nodes=[p["node_id"] for p in parts],
+            shards_moved=self._moved,
         )
+
+    def _move_lost_shards(self) -> None:
+        """Resubmit the unfinished shards of workers lost with their node to the workers left.
+
+        The lost worker is killed first, so its shard's result can never also arrive: each pair is
+        counted once.
+        """
+        lost = self._oracle.drop_lost_workers()
+        if not lost:
+            return
+        left = self._oracle.workers
+        done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
+        for i, worker in enumerate(self._workers):
+            if worker in lost and self._refs[i] not in done:
+                if not left:
+                    raise PifuzzError(self._oracle.no_workers_left())
+                self._workers[i] = left[i % len(left)]
+                self._refs[i] = self._workers[i].test.remote(*self._shards[i])
+                self._moved += 1
 
 
 def _compute(resources: dict[str, float]) -> dict[str, float]:
@@ -131,16 +174,19 @@ class Oracle:
             "max_restarts": RETRIES,
             "max_task_retries": RETRIES,
         }
+        self._needs = f"each needs {num_cpus} CPU and {resources or 'no custom resources'}"
         k = workers or default_workers(num_cpus)
         self.workers = [OracleWorker.options(**options).remote(pool.domain) for _ in range(k)]
-        started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
+        nodes = [w.node_id.remote() for w in self.workers]
+        started, _ = ray.wait(nodes, num_returns=k, timeout=start_timeout)
         if len(started) < k:
             self.shutdown()
             raise PifuzzError(
-                f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: each needs "
-                f"{num_cpus} CPU and {resources or 'no custom resources'}; "
+                f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: {self._needs}; "
                 f"the cluster has {_compute(ray.cluster_resources())}"
             )
+        self.nodes = dict(zip(self.workers, ray.get(nodes)))  # where each worker started
+        self.lost_nodes: set[str] = set()
 
     def submit(
         self,
@@ -158,19 +204,38 @@ class Oracle:
         With ``progress``, workers count the pairs they settle (see ``PendingTest.result``).
         """
         source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
+        self.drop_lost_workers()
         k = len(self.workers)
         seeds = reset_seeds(settings.seed, reset_episodes)
-        counter = Counter.remote() if progress else None
+        if k == 0:
+            raise PifuzzError(self.no_workers_left())
+        counter = Counter.options(**on_driver_node()).remote() if progress else None
         # D travels as a ref inside a list: a worker fetches it once, a restarted worker again.
-        refs = [
-            w.test.remote([self._pool_ref], source, self.pair_ids[i::k], settings, seeds[i::k], name, counter)
-            for i, w in enumerate(self.workers)
+        shards = [
+            ([self._pool_ref], source, self.pair_ids[i::k], settings, seeds[i::k], name, counter) for i in range(k)
         ]
-        return PendingTest(refs, time.perf_counter(), counter)
+        return PendingTest(self, shards, time.perf_counter(), counter)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
         """Test ``policy`` and wait for the result."""
         return self.submit(policy, settings, reset_episodes, name).result()
+
+    def drop_lost_workers(self) -> set:
+        """Kill and drop the workers whose node has died (Ray may find no capacity to restart them); returns them."""
+        alive = {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+        lost = {w for w in self.workers if self.nodes[w] not in alive}
+        for w in lost:
+            self.lost_nodes.add(self.nodes.pop(w))
+            ray.kill(w, no_restart=True)
+        self.workers = [w for w in self.workers if w not in lost]
+        return lost
+
+    def no_workers_left(self) -> str:
+        lost = ", ".join(sorted(n[:12] for n in self.lost_nodes))
+        return (
+            f"the oracle lost every worker with its node ({lost}) and none is left: {self._needs}; "
+            f"the cluster now has {_compute(ray.cluster_resources())}"
+        )
 
     def shutdown(self) -> None:
         for w in self.workers:

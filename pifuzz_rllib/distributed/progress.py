@@ -6,8 +6,18 @@ from collections.abc import Callable
 from typing import Any
 
 import ray
+from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
 from pifuzz_rllib.core.errors import PifuzzError
+
+
+def on_driver_node() -> dict[str, Any]:
+    """Actor options that keep a small helper actor of the driver (a counter, C) on the driver's node.
+
+    An actor of ``num_cpus=0`` may otherwise land on any node, e.g. an oracle node that offers no CPU, and
+    die when that node is lost.
+    """
+    return {"scheduling_strategy": NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=False)}
 
 
 @ray.remote(num_cpus=0)

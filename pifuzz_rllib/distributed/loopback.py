@@ -1,0 +1,223 @@
+"""Ray nodes on this machine, each started with ``ray start`` and stopped through its own processes only.
+
+A multi-node Ray on one machine, for tests, benchmarks and trying a cluster set-up on a laptop: a head and
+worker nodes, every one with its own ports and its own ``--temp-dir``, so they never meet another Ray that
+runs here. ``ray stop`` would stop every Ray on the machine; ``stop_node`` kills only the processes whose
+command line names the node's temp dir, and their descendants (the node's core workers and agents).
+
+    python -m pifuzz_rllib.distributed.loopback stop TEMP_DIR...   # what deploy/stop-head.sh runs
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+
+from pifuzz_rllib.core.errors import PifuzzError
+
+HOST = "127.0.0.1"
+
+
+def free_ports(n: int) -> list[int]:
+    """``n`` distinct TCP ports free on the loopback right now (held together while they are chosen)."""
+    sockets = [socket.socket() for _ in range(n)]
+    try:
+        for s in sockets:
+            s.bind((HOST, 0))
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+
+
+def node_processes(temp_dir: str | Path) -> list[psutil.Process]:
+    """The processes of the Ray node started with ``--temp-dir temp_dir``: those whose command line names it
+    (GCS, raylet, dashboard, monitors), and their descendants (core workers, agents)."""
+    mark = os.path.realpath(temp_dir)
+    me = psutil.Process()
+    spared = {me.pid, *(p.pid for p in me.parents())}  # this process and the shell that runs it name it too
+    roots = []
+    for p in psutil.process_iter(["cmdline"]):
+        try:
+            if p.pid not in spared and any(mark in arg for arg in p.info["cmdline"] or []):
+                roots.append(p)
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            continue
+    found = {p.pid: p for p in roots}
+    for p in roots:
+        try:
+            found.update({c.pid: c for c in p.children(recursive=True) if c.pid not in spared})
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            continue
+    return list(found.values())
+
+
+def stop_node(temp_dir: str | Path, grace: float = 10.0) -> int:
+    """SIGTERM the node's processes, then SIGKILL what is left after ``grace`` s; returns how many there were."""
+    procs = node_processes(temp_dir)
+    for p in procs:
+        try:
+            p.terminate()
+        except psutil.NoSuchProcess:
+            pass
+    _, alive = psutil.wait_procs(procs, timeout=grace)
+    for p in alive:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+    psutil.wait_procs(alive, timeout=grace)
+    return len(procs)
+
+
+@dataclasses.dataclass
+class Node:
+    """One ``ray start`` node: its temp dir, raylet port and what it offers."""
+
+    temp_dir: Path
+    node_manager_port: int
+    num_cpus: float
+    resources: dict[str, float]
+    head: bool = False
+
+    def raylet(self) -> psutil.Process | None:
+        """The node's raylet process (None once it is gone)."""
+        flag = f"--node_manager_port={self.node_manager_port}"
+        for p in node_processes(self.temp_dir):
+            try:
+                if p.name() == "raylet" and flag in p.cmdline():
+                    return p
+            except psutil.NoSuchProcess:
+                continue
+        return None
+
+
+NODE_PORTS = (
+    "node-manager-port",
+    "object-manager-port",
+    "dashboard-agent-listen-port",
+    "dashboard-agent-grpc-port",
+    "runtime-env-agent-port",
+    "metrics-export-port",
+)
+HEAD_PORTS = ("port", "dashboard-port", "ray-client-server-port")
+
+
+class LoopbackCluster:
+    """A head and worker nodes on 127.0.0.1, each a ``ray start`` of its own; ``stop()`` ends exactly them.
+
+    ``env``: the environment of every ``ray start`` (e.g. ``RAY_AUTH_MODE``); the nodes' processes inherit it.
+    """
+
+    def __init__(self, root: str | Path | None = None, env: dict[str, str] | None = None):
+        # Unix socket paths are short (about 100 bytes): the temp dirs go under a short root.
+        self.root = Path(tempfile.mkdtemp(prefix="pifuzz-ray-", dir=root))
+        self.env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", **(env or {})}
+        self.nodes: list[Node] = []
+        self.gcs_port: int | None = None
+        self.dashboard_port: int | None = None
+
+    @property
+    def address(self) -> str:
+        """The GCS address drivers join (``pifuzz ... --address``)."""
+        return f"{HOST}:{self.gcs_port}"
+
+    @property
+    def dashboard(self) -> str:
+        """The dashboard and job server (``ray job submit --address``)."""
+        return f"http://{HOST}:{self.dashboard_port}"
+
+    def start_head(
+        self, num_cpus: float, resources: dict[str, float] | None = None, object_store_mb: int = 200, **flags
+    ) -> Node:
+        """Start the head, with its dashboard and job server; ``flags``: more ``ray start`` options."""
+        ports = dict(zip(HEAD_PORTS, free_ports(len(HEAD_PORTS))))
+        self.gcs_port, self.dashboard_port = ports["port"], ports["dashboard-port"]
+        args = ["--head", "--dashboard-host=127.0.0.1", *(f"--{k}={v}" for k, v in ports.items())]
+        return self._start(args, num_cpus, resources or {}, object_store_mb, flags, head=True)
+
+    def add_node(self, num_cpus: float, resources: dict[str, float] | None = None, object_store_mb: int = 100) -> Node:
+        """Start a worker node that joins the head."""
+        if self.gcs_port is None:
+            raise PifuzzError("start the head first")
+        return self._start([f"--address={self.address}"], num_cpus, resources or {}, object_store_mb, {})
+
+    def _start(self, args, num_cpus, resources, object_store_mb, flags, head=False) -> Node:
+        temp_dir = Path(tempfile.mkdtemp(prefix="n", dir=self.root))
+        # Every port of its own: defaults such as the agent's 52365 would collide with another Ray here.
+        ports = dict(zip(NODE_PORTS, free_ports(len(NODE_PORTS))))
+        node = Node(temp_dir, ports["node-manager-port"], num_cpus, resources, head)
+        cmd = [
+            "ray",
+            "start",
+            *args,
+            "--node-ip-address=127.0.0.1",
+            f"--num-cpus={num_cpus:g}",
+            f"--resources={json.dumps(resources)}",
+            f"--object-store-memory={object_store_mb * 1024**2}",
+            f"--temp-dir={temp_dir}",
+            "--disable-usage-stats",
+            *(f"--{k}={v}" for k, v in ports.items()),
+            *(f"--{k.replace('_', '-')}={v}" for k, v in flags.items()),
+        ]
+        self.nodes.append(node)  # before it starts: stop() ends a half-started node too
+        done = subprocess.run(cmd, env=self.env, capture_output=True, text=True)
+        if done.returncode != 0:
+            tail = (done.stderr or done.stdout).strip().splitlines()[-1:] or ["no output"]
+            raise PifuzzError(f"ray start failed ({' '.join(args[:1])}): {tail[0]}")
+        return node
+
+    def kill_raylet(self, node: Node) -> None:
+        """SIGKILL the node's raylet, as when its machine is lost; its workers die with it."""
+        raylet = node.raylet()
+        if raylet is None:
+            raise PifuzzError(f"no raylet runs for the node in {node.temp_dir}")
+        raylet.kill()
+        raylet.wait(10)
+
+    def stop(self, grace: float = 10.0) -> None:
+        """Stop every node of this cluster, worker nodes first, by their own processes (see ``stop_node``)."""
+        for node in reversed(self.nodes):
+            stop_node(node.temp_dir, grace)
+        self.nodes.clear()
+
+    def __enter__(self) -> LoopbackCluster:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def wait_for_nodes(address: str, count: int, timeout: float = 60.0) -> None:
+    """Wait until ``count`` nodes are alive (``ray status`` through the CLI, so no driver joins)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        out = subprocess.run(["ray", "status", f"--address={address}"], capture_output=True, text=True).stdout
+        active = out.split("Active:", 1)[-1].split("Pending:", 1)[0]
+        if active.count("node_") >= count:
+            return
+        time.sleep(1)
+    raise PifuzzError(f"{count} Ray nodes were not alive at {address} within {timeout:.0f} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) < 2 or args[0] != "stop":
+        print("usage: python -m pifuzz_rllib.distributed.loopback stop TEMP_DIR...", file=sys.stderr)
+        return 2
+    for temp_dir in args[1:]:
+        print(f"{temp_dir}: stopped {stop_node(temp_dir)} processes")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
