@@ -293,22 +293,65 @@ def _check_trial_fits(config, workers: int) -> None:
         )
 
 
+def _sweep_plan(args: argparse.Namespace, storage: Path):
+    """The sweep that ``pifuzz sweep`` starts (``--config`` and the flags), or, with ``--resume``, the one that
+    ``storage`` holds."""
+    from pifuzz_rllib.sweep import TUNE_FOLDER, Sweep, smoke, trial_dir
+
+    defining = {"--config": args.config, "--pool": args.pool, "--modes": args.modes, "--seeds": args.seeds}
+    defining.update({"--smoke": args.smoke or None, "--workers": args.workers, "--env-runners": args.env_runners})
+    defining.update({"--iterations": args.iterations, "--test-frequency": args.test_frequency})
+    if args.resume:
+        given = [flag for flag, value in defining.items() if value is not None]
+        if given:
+            raise PifuzzError(f"--resume continues the sweep in {storage} as it was started; drop {', '.join(given)}")
+        return Sweep.read(storage)
+    if args.config is None:
+        raise PifuzzError("--config is required (unless --resume)")
+    modes, seeds = args.modes or ["guided", "standard"], args.seeds or [0, 1, 2, 3, 4]
+    if (storage / TUNE_FOLDER).exists():
+        raise PifuzzError(f"{storage}: holds a sweep; pass --resume to continue it, or choose another --storage")
+    taken = [trial_dir(storage, m, s) for m in modes for s in seeds if trial_dir(storage, m, s).exists()]
+    if taken:
+        raise PifuzzError(f"{taken[0]}: exists already; choose another --storage")
+    config = _train_config(args, **{"train.env_runners": args.env_runners})
+    return Sweep(smoke(config) if args.smoke else config, modes, seeds, args.workers or 1, Path())
+
+
+def _smoke_pool(path: Path, storage: Path) -> Path:
+    """The first ``SMOKE_PAIRS`` pairs of the pool at ``path``, as ``storage/pool.parquet``."""
+    from pifuzz_rllib.core.fuzzer import Pool
+    from pifuzz_rllib.io.pool import read_pool, write_pool
+    from pifuzz_rllib.sweep import SMOKE_PAIRS
+
+    pool = read_pool(path)
+    n = min(len(pool), SMOKE_PAIRS)
+    cut = storage / "pool.parquet"
+    write_pool(cut, Pool(pool.domain, pool.s_relaxed[:n], pool.s[:n], pool.obs[:n], pool.fuzz))
+    return cut
+
+
 def _sweep(args: argparse.Namespace) -> None:
     from pifuzz_rllib.distributed.session import cluster_address, start_ray
-    from pifuzz_rllib.sweep import sweep, trial_dir
+    from pifuzz_rllib.sweep import sweep
 
-    config = _train_config(args, **{"train.env_runners": args.env_runners})
-    out = Path(args.out)
-    taken = [trial_dir(out, m, s) for m in args.modes for s in args.seeds if trial_dir(out, m, s).exists()]
-    if taken:
-        raise PifuzzError(f"{taken[0]}: exists already; choose another --out")
+    if "://" in args.storage:
+        raise PifuzzError(f"{args.storage}: --storage takes a folder every node mounts (e.g. NFS), not a URI")
+    storage = Path(args.storage).resolve()
+    plan = _sweep_plan(args, storage)
     start_ray(args.address)
     if cluster_address(args.address) is None:  # a cluster may grow; a local Ray does not
-        _check_trial_fits(config, args.workers)
-    out.mkdir(parents=True, exist_ok=True)
-    pool = _train_pool(config, out, args.pool, args.address, quiet=False).resolve()
-    grid = sweep(config, args.modes, args.seeds, pool, out, workers=args.workers)
+        _check_trial_fits(plan.run, plan.workers)
+    if not args.resume:
+        storage.mkdir(parents=True, exist_ok=True)
+        pool = Path(args.pool) if args.pool else None
+        if pool is not None and args.smoke:
+            pool = _smoke_pool(pool, storage)
+        plan.pool = _train_pool(plan.run, storage, pool and str(pool), args.address, quiet=False).resolve()
+    grid = sweep(plan, storage, resume=args.resume)
     failed = [r for r in grid if r.error is not None]
+    last = plan.run.train.iterations
+    unfinished = [r for r in grid if r.error is None and (r.metrics or {}).get("iteration", 0) < last]
     for r in grid:
         m = r.metrics or {}
         print(
@@ -316,8 +359,15 @@ def _sweep(args: argparse.Namespace) -> None:
             f"return {m.get('ordinary_return_mean', float('nan')):.2f}, |C| {m.get('c_unique', 0)}"
             f"{' FAILED: ' + str(r.error).splitlines()[0] if r.error else ''}"
         )
+    if unfinished:
+        print(
+            f"{len(unfinished)} of {len(grid)} trials unfinished; continue the sweep with "
+            f"pifuzz sweep --resume --storage {storage}",
+            file=sys.stderr,
+        )
+        raise KeyboardInterrupt
     if failed:
-        raise PifuzzError(f"{len(failed)} of {len(grid)} trials failed; their folders are under {out}")
+        raise PifuzzError(f"{len(failed)} of {len(grid)} trials failed; their folders are under {storage}")
 
 
 def _summary(args: argparse.Namespace) -> None:
@@ -450,17 +500,16 @@ def _pool_info(args: argparse.Namespace) -> None:
         print(f"fuzzer: seed {info['fuzz'].get('seed')}, settings {info['fuzz'].get('settings')}")
 
 
-def _train_options(p: argparse.ArgumentParser, pool: str, out: str) -> None:
+def _train_options(p: argparse.ArgumentParser, pool: str, config_required: bool = True) -> None:
     """The options ``pifuzz train`` and ``pifuzz sweep`` share."""
     p.add_argument(
         "--config",
-        required=True,
+        required=config_required,
         help="run config with a train section: a shipped config's name (lunar-lander) or a path",
     )
     p.add_argument("--iterations", type=int, help="L: training iterations (train.iterations)")
     p.add_argument("--test-frequency", type=float, help="f: test every L·f iterations (train.test_frequency)")
     p.add_argument("--pool", help=pool)
-    p.add_argument("--out", required=True, help=out)
     p.add_argument("--address", help="Ray cluster to join (default: a local single-node Ray)")
 
 
@@ -531,11 +580,8 @@ def parser() -> argparse.ArgumentParser:
     t.set_defaults(run=_test)
 
     r = sub.add_parser("train", help="testing-guided training (Algorithm 1) or standard training with the same tests")
-    _train_options(
-        r,
-        pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)",
-        out="run folder: checkpoints, logs, TensorBoard events, config",
-    )
+    _train_options(r, pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)")
+    r.add_argument("--out", required=True, help="run folder: checkpoints, logs, TensorBoard events, config")
     r.add_argument(
         "--mode",
         choices=["guided", "standard"],
@@ -548,15 +594,28 @@ def parser() -> argparse.ArgumentParser:
     r.set_defaults(run=_train)
 
     w = sub.add_parser("sweep", help="a Ray Tune sweep of pifuzz train runs: modes x seeds")
-    _train_options(
-        w,
-        pool="pair pool D shared by all trials (default: as for pifuzz train)",
-        out="sweep folder (shared storage on a cluster): one run folder per trial",
+    _train_options(w, pool="pair pool D shared by all trials (default: as for pifuzz train)", config_required=False)
+    w.add_argument(
+        "--storage",
+        "--out",
+        required=True,
+        help="sweep folder, on storage every node mounts: one run folder per trial, and Tune's state (tune/)",
     )
-    w.add_argument("--modes", nargs="+", choices=["guided", "standard"], default=["guided", "standard"])
-    w.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4], help="one trial per mode and seed")
+    w.add_argument("--modes", nargs="+", choices=["guided", "standard"], help="default: guided standard")
+    w.add_argument("--seeds", nargs="+", type=int, help="one trial per mode and seed (default: 0 1 2 3 4)")
     w.add_argument("--env-runners", type=int, help="env runners per trial (train.env_runners)")
-    w.add_argument("--workers", type=int, default=1, help="oracle workers per trial")
+    w.add_argument("--workers", type=int, help="oracle workers per trial (default: 1)")
+    w.add_argument(
+        "--smoke",
+        action="store_true",
+        help="every trial shrunk (2 iterations, small batches, a pool of at most 20 pairs, N = 2) to check "
+        "the sweep's whole path in a minute or two",
+    )
+    w.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted sweep in --storage (Tune's restore): finished trials are not run again",
+    )
     w.set_defaults(run=_sweep)
 
     s = sub.add_parser("summary", help="a table of training runs (and the paper's Fig. 1 and Fig. 2)")

@@ -316,10 +316,10 @@ def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
 
 
 def test_a_tune_sweep_runs_one_trial_per_mode_and_seed(tmp_path, pool_path):
-    from pifuzz_rllib.sweep import sweep, trial_dir
+    from pifuzz_rllib.sweep import Sweep, sweep, trial_dir
 
     config = load_config(CONFIG, **{**SMALL, "train.iterations": 2, "train.env_runners": 0})
-    grid = sweep(config, ["guided", "standard"], [3], pool_path, tmp_path, workers=1)
+    grid = sweep(Sweep(config, ["guided", "standard"], [3], workers=1, pool=pool_path), tmp_path)
     assert [r.error for r in grid] == [None, None]
     assert sorted((r.config["mode"], r.metrics["iteration"]) for r in grid) == [("guided", 2), ("standard", 2)]
     for mode in ("guided", "standard"):

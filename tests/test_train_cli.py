@@ -272,3 +272,39 @@ def test_a_sweep_whose_trial_cannot_fit_the_local_ray_is_refused(ray_session, ca
     err = one_line_error(capsys, ["sweep", "--config", str(CONFIG), "--seeds", "0", "--out", str(tmp_path / "s")])
     assert "needs 3 CPUs" in err and "has 2" in err and "--env-runners 0" in err
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--storage", "s3://bucket/sweep"], "--storage takes a folder every node mounts"),
+        (["--storage", "{tmp}/s", "--resume"], "holds no sweep to resume"),
+        (["--storage", "{tmp}/s", "--resume", "--config", str(CONFIG), "--seeds", "1"], "drop --config, --seeds"),
+        (["--storage", "{tmp}/s"], "--config is required (unless --resume)"),
+    ],
+)
+def test_sweep_storage_and_resume_mistakes_get_one_line(capsys, tmp_path, args, message):
+    err = one_line_error(capsys, ["sweep", *(a.format(tmp=tmp_path) for a in args)])
+    assert message in err
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_sweep_folder_that_holds_a_sweep_is_not_started_again(capsys, tmp_path):
+    (tmp_path / "s" / "tune").mkdir(parents=True)
+    err = one_line_error(capsys, ["sweep", "--config", str(CONFIG), "--storage", str(tmp_path / "s")])
+    assert "holds a sweep; pass --resume" in err
+
+
+@pytest.mark.parametrize("name", ["lunar-lander", "goto-object"])
+def test_smoke_shrinks_a_trial_and_keeps_the_rest(name):
+    from pifuzz_rllib.sweep import SMOKE_PAIRS, smoke
+
+    run = load_config(name)
+    small = smoke(run)
+    t, hp = small.train, small.train.hyperparameters
+    assert (t.iterations, t.test_every, t.checkpoint_every) == (2, 1, 1)  # a test and a checkpoint each iteration
+    assert small.fuzz.pairs == SMOKE_PAIRS and small.oracle.runs == 2 and small.oracle.reset_episodes == 2
+    assert hp["train_batch_size_per_learner"] <= 256 and hp.get("num_epochs", 1) == 1
+    assert hp.get("num_steps_sampled_before_learning_starts", 0) <= 256
+    assert hp.keys() == run.train.hyperparameters.keys() and hp["lr"] == run.train.hyperparameters["lr"]
+    assert (small.domain, small.train.algorithm, small.seed) == (run.domain, run.train.algorithm, run.seed)

@@ -5,19 +5,24 @@ worker nodes, every one with its own ports and its own ``--temp-dir``, so they n
 runs here. ``ray stop`` would stop every Ray on the machine; ``stop_node`` kills only the processes whose
 command line names the node's temp dir, and their descendants (the node's core workers and agents).
 
-    python -m pifuzz_rllib.distributed.loopback stop TEMP_DIR...   # what deploy/stop-head.sh runs
+    python -m pifuzz_rllib.distributed.loopback head --record FILE [--num-cpus N] [--port P] [--dashboard-port D]
+    python -m pifuzz_rllib.distributed.loopback stop --record FILE
+
+are what deploy/local-head.sh and deploy/stop-head.sh run: the record (JSON) names the head's temp dir and
+addresses, so the stop ends that head and nothing else.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import psutil
@@ -25,6 +30,8 @@ import psutil
 from pifuzz_rllib.core.errors import PifuzzError
 
 HOST = "127.0.0.1"
+# The ray CLI of this Python's environment, even when that environment's bin/ is not on PATH.
+RAY = shutil.which("ray", path=os.path.dirname(sys.executable)) or "ray"
 
 
 def free_ports(n: int) -> list[int]:
@@ -137,10 +144,18 @@ class LoopbackCluster:
         return f"http://{HOST}:{self.dashboard_port}"
 
     def start_head(
-        self, num_cpus: float, resources: dict[str, float] | None = None, object_store_mb: int = 200, **flags
+        self,
+        num_cpus: float,
+        resources: dict[str, float] | None = None,
+        object_store_mb: int = 200,
+        port: int | None = None,
+        dashboard_port: int | None = None,
+        **flags,
     ) -> Node:
-        """Start the head, with its dashboard and job server; ``flags``: more ``ray start`` options."""
+        """Start the head, with its dashboard and job server; ports not given are free ones; ``flags``: more
+        ``ray start`` options."""
         ports = dict(zip(HEAD_PORTS, free_ports(len(HEAD_PORTS))))
+        ports.update({k: v for k, v in (("port", port), ("dashboard-port", dashboard_port)) if v})
         self.gcs_port, self.dashboard_port = ports["port"], ports["dashboard-port"]
         args = ["--head", "--dashboard-host=127.0.0.1", *(f"--{k}={v}" for k, v in ports.items())]
         return self._start(args, num_cpus, resources or {}, object_store_mb, flags, head=True)
@@ -157,7 +172,7 @@ class LoopbackCluster:
         ports = dict(zip(NODE_PORTS, free_ports(len(NODE_PORTS))))
         node = Node(temp_dir, ports["node-manager-port"], num_cpus, resources, head)
         cmd = [
-            "ray",
+            RAY,
             "start",
             *args,
             "--node-ip-address=127.0.0.1",
@@ -197,25 +212,42 @@ class LoopbackCluster:
         self.stop()
 
 
-def wait_for_nodes(address: str, count: int, timeout: float = 60.0) -> None:
-    """Wait until ``count`` nodes are alive (``ray status`` through the CLI, so no driver joins)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        out = subprocess.run(["ray", "status", f"--address={address}"], capture_output=True, text=True).stdout
-        active = out.split("Active:", 1)[-1].split("Pending:", 1)[0]
-        if active.count("node_") >= count:
-            return
-        time.sleep(1)
-    raise PifuzzError(f"{count} Ray nodes were not alive at {address} within {timeout:.0f} s")
-
-
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) < 2 or args[0] != "stop":
-        print("usage: python -m pifuzz_rllib.distributed.loopback stop TEMP_DIR...", file=sys.stderr)
+    p = argparse.ArgumentParser(prog="python -m pifuzz_rllib.distributed.loopback", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    h = sub.add_parser("head", help="start a head on 127.0.0.1 and record it")
+    h.add_argument("--record", required=True, help="JSON file naming the head (its temp dir and addresses)")
+    h.add_argument("--num-cpus", type=float, default=os.cpu_count())
+    h.add_argument("--port", type=int, help="GCS port (default: a free one)")
+    h.add_argument("--dashboard-port", type=int, help="dashboard and job server port (default: a free one)")
+    h.add_argument("--root", help="folder for the head's temp dir (default: the system's temporary folder)")
+    s = sub.add_parser("stop", help="stop the head a record names, by its own processes")
+    s.add_argument("--record", required=True)
+    args = p.parse_args(argv)
+    record = Path(args.record)
+    try:
+        if args.command == "head":
+            if record.exists():
+                raise PifuzzError(f"{record}: a recorded head may still run; stop it first (deploy/stop-head.sh)")
+            cluster = LoopbackCluster(root=args.root)
+            try:
+                node = cluster.start_head(args.num_cpus, port=args.port, dashboard_port=args.dashboard_port)
+            except BaseException:
+                cluster.stop()
+                raise
+            record.parent.mkdir(parents=True, exist_ok=True)
+            info = {"temp_dir": str(node.temp_dir), "address": cluster.address, "dashboard": cluster.dashboard}
+            record.write_text(json.dumps(info))
+            print(f"Ray head at {cluster.address}, dashboard and job server at {cluster.dashboard} -> {record}")
+        else:
+            if not record.is_file():
+                raise PifuzzError(f"{record}: no head recorded (was it started with deploy/local-head.sh?)")
+            temp_dir = json.loads(record.read_text())["temp_dir"]
+            print(f"stopped {stop_node(temp_dir)} processes of the head in {temp_dir}")
+            record.unlink()
+    except PifuzzError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
-    for temp_dir in args[1:]:
-        print(f"{temp_dir}: stopped {stop_node(temp_dir)} processes")
     return 0
 
 

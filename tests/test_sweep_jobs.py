@@ -1,0 +1,108 @@
+"""`pifuzz sweep` end to end: --smoke and --storage through the job server of a local head started by
+deploy/local-head.sh (token authentication on) and stopped by deploy/stop-head.sh; and an interrupted sweep
+resumed with --resume without running its finished trial again."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pifuzz_rllib.distributed.loopback import free_ports, node_processes
+
+BIN = Path(sys.executable).parent  # ray, pifuzz
+SMOKE = ["--config", "dynamic-obstacles", "--smoke", "--modes", "guided", "standard", "--seeds", "0"]
+SMOKE += ["--env-runners", "0"]  # a trial: the learner and one oracle worker, 2 CPUs
+
+
+def environment(**extra) -> dict[str, str]:
+    return {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "RAY_USAGE_STATS_ENABLED": "0", **extra}
+
+
+def summary_of(storage: Path, tmp_path: Path) -> str:
+    figure = tmp_path / "fig.png"
+    done = subprocess.run(
+        [sys.executable, "-m", "pifuzz_rllib.cli", "summary", str(storage), "--figure", str(figure)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert figure.stat().st_size > 0 and f"Fig. 1 and Fig. 2 -> {figure}" in done.stdout
+    return done.stdout
+
+
+def trial_rows(table: str) -> list[str]:
+    return [line for line in table.splitlines() if line.startswith("| dynamic-obstacles |")]
+
+
+@pytest.fixture
+def head(tmp_path):
+    """deploy/local-head.sh with a home of its own (its token in ~/.ray), stopped by deploy/stop-head.sh."""
+    port, dashboard = free_ports(2)
+    env = environment(HOME=str(tmp_path / "home"), NUM_CPUS="2", RAY_PORT=str(port), DASHBOARD_PORT=str(dashboard))
+    record = tmp_path / "home" / ".pifuzz" / "local-head.json"
+    try:
+        subprocess.run(["bash", "deploy/local-head.sh"], env=env, check=True, capture_output=True, timeout=180)
+        yield env, json.loads(record.read_text())
+    finally:
+        if record.exists():
+            temp_dir = json.loads(record.read_text())["temp_dir"]
+            stopped = subprocess.run(["bash", "deploy/stop-head.sh"], env=env, capture_output=True, text=True)
+            assert stopped.returncode == 0, stopped.stderr
+            assert node_processes(temp_dir) == [] and not record.exists()
+
+
+def test_a_smoke_sweep_submitted_to_the_job_server_succeeds_and_summarises(head, tmp_path):
+    from ray.job_submission import JobStatus, JobSubmissionClient
+
+    env, info = head
+    token = (tmp_path / "home" / ".ray" / "auth_token").read_text().strip()
+    storage = tmp_path / "sweep"
+    submit = ["ray", "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
+    submit += ["--submission-id", "smoke", "--", "pifuzz", "sweep", *SMOKE, "--storage", str(storage)]
+    done = subprocess.run(submit, env={**env, "RAY_AUTH_MODE": "token"}, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+    client = JobSubmissionClient(info["dashboard"], headers={"Authorization": f"Bearer {token}"})
+    deadline = time.monotonic() + 420
+    while (status := client.get_job_status("smoke")) not in {JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.STOPPED}:
+        assert time.monotonic() < deadline, client.get_job_logs("smoke")[-3000:]
+        time.sleep(2)
+    logs = client.get_job_logs("smoke")
+    assert status == JobStatus.SUCCEEDED, logs[-3000:]
+    assert "guided   seed 0: 2 iterations" in logs and "standard seed 0: 2 iterations" in logs
+    rows = trial_rows(summary_of(storage, tmp_path))
+    assert len(rows) == 2 and {r.split("|")[2].strip() for r in rows} == {"guided", "standard"}
+
+
+def test_an_interrupted_sweep_resumes_without_running_its_finished_trial_again(tmp_path):
+    storage = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "pifuzz_rllib.cli", "sweep", *SMOKE, "--storage", str(storage)]
+    proc = subprocess.Popen(cmd, env=environment(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        # 2 CPUs hold one trial at a time: the second starts once the first has finished.
+        while len(list(storage.glob("*-seed0/config.yaml"))) < 2:
+            assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()[1][-3000:]
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)  # Tune's own interruption: it saves the sweep's state and stops
+        _, stderr = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr[-3000:]
+    assert f"1 of 2 trials unfinished; continue the sweep with pifuzz sweep --resume --storage {storage}" in stderr
+    [finished] = [p.parent for p in storage.glob("*-seed0/checkpoints/iteration_000002")]
+    before = {p: p.stat().st_mtime_ns for p in finished.rglob("*")}
+
+    cmd = [sys.executable, "-m", "pifuzz_rllib.cli", "sweep", "--resume", "--storage", str(storage)]
+    done = subprocess.run(cmd, env=environment(), capture_output=True, text=True, timeout=400)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "guided   seed 0: 2 iterations" in done.stdout and "standard seed 0: 2 iterations" in done.stdout
+    assert {p: p.stat().st_mtime_ns for p in finished.rglob("*")} == before  # not run again, not even opened
+    assert len(trial_rows(summary_of(storage, tmp_path))) == 2
