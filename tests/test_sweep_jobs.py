@@ -1,6 +1,6 @@
-"""`pifuzz sweep` end to end: --smoke and --storage through the job server of a local head started by
-deploy/local-head.sh (token authentication on) and stopped by deploy/stop-head.sh; and an interrupted sweep
-resumed with --resume without running its finished trial again."""
+"""`pifuzz sweep` end to end, as Ray jobs on a local head that deploy/local-head.sh starts (token
+authentication on) and deploy/stop-head.sh stops: --smoke and --storage, an interruption, --resume through
+Tune's restore without running the finished trial again, and `pifuzz summary` of the storage folder."""
 
 from __future__ import annotations
 
@@ -58,51 +58,48 @@ def head(tmp_path):
             assert node_processes(temp_dir) == [] and not record.exists()
 
 
-def test_a_smoke_sweep_submitted_to_the_job_server_succeeds_and_summarises(head, tmp_path):
+def submit(env, info, name: str, *args: str) -> None:
+    cmd = ["ray", "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
+    cmd += ["--submission-id", name, "--", "pifuzz", "sweep", *args]
+    done = subprocess.run(cmd, env={**env, "RAY_AUTH_MODE": "token"}, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
+def wait_for(client, name: str, timeout: float = 420):
+    """The job's final status and its logs."""
+    from ray.job_submission import JobStatus
+
+    deadline = time.monotonic() + timeout
+    while (status := client.get_job_status(name)) not in {JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.STOPPED}:
+        assert time.monotonic() < deadline, client.get_job_logs(name)[-3000:]
+        time.sleep(1)
+    return status, client.get_job_logs(name)
+
+
+def test_a_smoke_sweep_as_ray_jobs_is_interrupted_resumed_and_summarised(head, tmp_path):
     from ray.job_submission import JobStatus, JobSubmissionClient
 
     env, info = head
     token = (tmp_path / "home" / ".ray" / "auth_token").read_text().strip()
-    storage = tmp_path / "sweep"
-    submit = ["ray", "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
-    submit += ["--submission-id", "smoke", "--", "pifuzz", "sweep", *SMOKE, "--storage", str(storage)]
-    done = subprocess.run(submit, env={**env, "RAY_AUTH_MODE": "token"}, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-
     client = JobSubmissionClient(info["dashboard"], headers={"Authorization": f"Bearer {token}"})
-    deadline = time.monotonic() + 420
-    while (status := client.get_job_status("smoke")) not in {JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.STOPPED}:
-        assert time.monotonic() < deadline, client.get_job_logs("smoke")[-3000:]
-        time.sleep(2)
-    logs = client.get_job_logs("smoke")
-    assert status == JobStatus.SUCCEEDED, logs[-3000:]
-    assert "guided   seed 0: 2 iterations" in logs and "standard seed 0: 2 iterations" in logs
-    rows = trial_rows(summary_of(storage, tmp_path))
-    assert len(rows) == 2 and {r.split("|")[2].strip() for r in rows} == {"guided", "standard"}
-
-
-def test_an_interrupted_sweep_resumes_without_running_its_finished_trial_again(tmp_path):
     storage = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "pifuzz_rllib.cli", "sweep", *SMOKE, "--storage", str(storage)]
-    proc = subprocess.Popen(cmd, env=environment(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300
-        # 2 CPUs hold one trial at a time: the second starts once the first has finished.
-        while len(list(storage.glob("*-seed0/config.yaml"))) < 2:
-            assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()[1][-3000:]
-            time.sleep(0.2)
-        proc.send_signal(signal.SIGINT)  # Tune's own interruption: it saves the sweep's state and stops
-        _, stderr = proc.communicate(timeout=180)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, stderr[-3000:]
-    assert f"1 of 2 trials unfinished; continue the sweep with pifuzz sweep --resume --storage {storage}" in stderr
-    [finished] = [p.parent for p in storage.glob("*-seed0/checkpoints/iteration_000002")]
+    submit(env, info, "smoke", *SMOKE, "--storage", str(storage))
+    deadline = time.monotonic() + 300
+    # 2 CPUs hold one trial at a time: the second starts once the first has finished.
+    while len(list(storage.glob("*-seed0/config.yaml"))) < 2:
+        assert time.monotonic() < deadline and client.get_job_status("smoke") in {JobStatus.PENDING, JobStatus.RUNNING}
+        time.sleep(0.2)
+    os.kill(int(client.get_job_info("smoke").driver_info.pid), signal.SIGINT)  # Tune saves its state and stops
+    status, logs = wait_for(client, "smoke")
+    assert status == JobStatus.FAILED, logs[-3000:]
+    assert f"1 of 2 trials unfinished; continue the sweep with pifuzz sweep --resume --storage {storage}" in logs
+    [finished] = [p.parent.parent for p in storage.glob("*-seed0/checkpoints/iteration_000002")]
     before = {p: p.stat().st_mtime_ns for p in finished.rglob("*")}
 
-    cmd = [sys.executable, "-m", "pifuzz_rllib.cli", "sweep", "--resume", "--storage", str(storage)]
-    done = subprocess.run(cmd, env=environment(), capture_output=True, text=True, timeout=400)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "guided   seed 0: 2 iterations" in done.stdout and "standard seed 0: 2 iterations" in done.stdout
+    submit(env, info, "resumed", "--resume", "--storage", str(storage))
+    status, logs = wait_for(client, "resumed")
+    assert status == JobStatus.SUCCEEDED, logs[-3000:]
+    assert "guided   seed 0: 2 iterations" in logs and "standard seed 0: 2 iterations" in logs
     assert {p: p.stat().st_mtime_ns for p in finished.rglob("*")} == before  # not run again, not even opened
-    assert len(trial_rows(summary_of(storage, tmp_path))) == 2
+    rows = trial_rows(summary_of(storage, tmp_path))
+    assert len(rows) == 2 and {r.split("|")[2].strip() for r in rows} == {"guided", "standard"}
