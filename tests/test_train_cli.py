@@ -308,3 +308,15 @@ def test_smoke_shrinks_a_trial_and_keeps_the_rest(name):
     assert hp.get("num_steps_sampled_before_learning_starts", 0) <= 256
     assert hp.keys() == run.train.hyperparameters.keys() and hp["lr"] == run.train.hyperparameters["lr"]
     assert (small.domain, small.train.algorithm, small.seed) == (run.domain, run.train.algorithm, run.seed)
+
+
+def test_a_config_with_a_base_changes_only_the_keys_it_gives(tmp_path):
+    (tmp_path / "a.yaml").write_text("base: lunar-lander\noracle: {runs: 3}\ntrain: {model: {fcnet_hiddens: [8]}}\n")
+    (tmp_path / "b.yaml").write_text("base: a.yaml\nseed: 4\n")  # relative to its own folder
+    b, shipped = load_config(tmp_path / "b.yaml"), load_config("lunar-lander")
+    assert (b.seed, b.oracle.runs, b.train.model["fcnet_hiddens"]) == (4, 3, [8])
+    assert b.train.model["fcnet_activation"] == "tanh" and b.oracle.batch == shipped.oracle.batch
+    (tmp_path / "c.yaml").write_text("base: d.yaml\n")
+    (tmp_path / "d.yaml").write_text("base: c.yaml\n")
+    with pytest.raises(PifuzzError, match=r"[cd]\.yaml: base must name another config .* without a cycle"):
+        load_config(tmp_path / "c.yaml")

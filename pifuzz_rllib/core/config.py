@@ -190,9 +190,8 @@ def config_text(spec: str | Path) -> str:
     return path.read_text()
 
 
-def load_config(path: str | Path, **overrides: Any) -> RunConfig:
-    """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
-    ``{"fuzz.pairs": 10}``."""
+def _read_raw(path: str | Path, seen: tuple[str, ...] = ()) -> dict:
+    """The mapping of the config at ``path``; one with ``base: OTHER`` is OTHER's, with its own keys merged over it."""
     try:
         raw = yaml.safe_load(config_text(path))
     except FileNotFoundError:
@@ -205,6 +204,29 @@ def load_config(path: str | Path, **overrides: Any) -> RunConfig:
         raise PifuzzError(f"{path}: not valid YAML{at}") from None
     if not isinstance(raw, dict):
         raise PifuzzError(f"{path}: a config must be a YAML mapping")
+    if "base" not in raw:
+        return raw
+    base, seen = raw.pop("base"), (*seen, str(Path(path).resolve()))
+    near = Path(path).parent / str(base)
+    spec = near if near.is_file() else base
+    if not isinstance(base, str) or str(Path(spec).resolve()) in seen:
+        raise PifuzzError(f"{path}: base must name another config (a shipped name or a path), without a cycle")
+    return _merge(_read_raw(spec, seen), raw)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    """``top`` over ``base``: mappings merge key by key, anything else replaces."""
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_config(path: str | Path, **overrides: Any) -> RunConfig:
+    """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
+    ``{"fuzz.pairs": 10}``. A config may start from another with ``base: NAME_OR_PATH`` (a relative path is
+    relative to the config's folder) and change some of its keys."""
+    raw = _read_raw(path)
     for dotted, value in overrides.items():
         node = raw
         *parents, leaf = dotted.split(".")
