@@ -1,6 +1,7 @@
 """Oracle scaling on lunar-lander, measured side by side on loopback nodes, then projected.
 
-    python benchmarks/oracle_scaling.py --pool lunar-100.parquet [--runs 5] [--repeats 3] [--checkpoint CKPT]
+    python benchmarks/oracle_scaling.py --pool lunar-100.parquet [--runs 5] [--no-early-exit] [--repeats 3]
+        [--checkpoint CKPT] [--project-pairs 1000]
 
 One Ray cluster of `ray start` nodes on 127.0.0.1 (``distributed/loopback.py``): a head that offers no CPU
 (the driver), node A offering {"A": 2, "oracle": 1} and node B offering {"oracle": 1}. Measured, in turn,
@@ -13,11 +14,12 @@ for ``--repeats`` rounds:
 Each is timed on its second test (warm workers, as in training). Printed: pair-tests per second, the
 ratios (b)/(a) and (c)/(a), the slowest shard against the mean (imbalance), the bytes a test moves (D once
 per worker, the policy once per test, the results back) and the driver's gather time (from the moment every
-shard is done to the assembled result). Then a projection to 8, 16 and 64 workers from those costs: a
-model, not a measurement.
+shard is done to the assembled result). Then a projection to 8, 16 and 64 workers on a pool of
+``--project-pairs`` pairs from those costs: a model, not a measurement.
 
-The policy is Gymnasium's lunar-lander heuristic (a Python callable), or an RLlib checkpoint (its weights
-are then what a test sends).
+The policy is Gymnasium's lunar-lander heuristic (a Python callable), or an RLlib checkpoint. The bytes of
+the weights a training run sends per test are those of the lunar-lander config's PPO module (built, not
+trained: the size is the same).
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
         oracle.test(policy, settings)  # warm-up: the workers fetch D and build their envs
         pending = oracle.submit(policy, settings)
         while not pending.ready():
-            time.sleep(0.005)
+            time.sleep(0.02)
         done = time.perf_counter()
         result = pending.result()
         gather = time.perf_counter() - done
@@ -70,26 +72,43 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
     }
 
 
-def projection(a: dict, pool_bytes: int, policy_bytes: int, pairs: int, workers: int) -> dict:
-    """A model of a test on ``workers`` workers, one per core, from (a)'s costs: the work divides until a
-    shard is down to its slowest pair (at (a)'s cost per env step); the driver's gather does not divide."""
-    work = a["seconds"] - a["gather_s"]  # one worker's compute for the whole pool
-    longest = a["max_pair_steps"] * work / a["env_steps"]
-    seconds = max(work / workers, longest) + a["gather_s"]
+def projection(a: dict, pool_bytes: int, weights_bytes: int, pairs: int, scale: float, workers: int) -> dict:
+    """A model of a test of ``scale`` times (a)'s pool on ``workers`` workers, one per core, from (a)'s costs:
+    the work divides until a shard is down to its slowest pair (at (a)'s cost per env step); the driver's
+    gather grows with the pool, not with the workers."""
+    work = (a["seconds"] - a["gather_s"]) * scale  # one worker's compute for the whole pool
+    longest = a["max_pair_steps"] * (a["seconds"] - a["gather_s"]) / a["env_steps"]
+    seconds = max(work / workers, longest) + a["gather_s"] * scale
     return {
         "workers": workers,
-        "pairs_per_worker": pairs / workers,
-        "pairs_per_s": pairs / seconds,
-        "speed_up": a["seconds"] / seconds,
-        "first_test_bytes": pool_bytes * workers,
-        "bytes_per_test": policy_bytes * workers + a["results_bytes"],
+        "pairs_per_worker": pairs * scale / workers,
+        "pairs_per_s": pairs * scale / seconds,
+        "speed_up": work / seconds,
+        "first_test_bytes": pool_bytes * scale * workers,
+        "bytes_per_test": weights_bytes * workers + a["results_bytes"] * scale,
     }
+
+
+def weights_bytes() -> int:
+    """The bytes of a weight snapshot of the lunar-lander config's PPO module, as a test sends it."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_env
+    from pifuzz_rllib.rllib.policy import snapshot_from_algorithm
+
+    run = load_config("lunar-lander", **{"train.env_runners": 0})
+    algo = algorithm_config(run, register_training_env(run.domain.build(), run.seed)).build_algo()
+    try:
+        return nbytes(snapshot_from_algorithm(algo))
+    finally:
+        algo.stop()
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--pool", required=True, help="a lunar-lander pool (pifuzz fuzz --config lunar-lander)")
     p.add_argument("--runs", type=int, default=5, help="N")
+    p.add_argument("--no-early-exit", action="store_true", help="all N runs of every pair (longer tests)")
+    p.add_argument("--project-pairs", type=int, default=1000, help="the pool size of the projection")
     p.add_argument("--repeats", type=int, default=3, help="rounds of (a), (b), (c)")
     p.add_argument("--checkpoint", help="an RLlib lunar-lander checkpoint (default: the heuristic)")
     p.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
@@ -103,7 +122,8 @@ def main() -> None:
         if args.checkpoint
         else heuristics.lunar_lander
     )
-    settings = OracleSettings(runs=args.runs, seed=0)
+    policy_name = args.checkpoint or "heuristic"
+    settings = OracleSettings(runs=args.runs, seed=0, early_exit=not args.no_early_exit)
     pool_bytes, policy_bytes = nbytes((pool.s_relaxed, pool.s)), nbytes(policy)
 
     runs: dict[str, list[dict]] = {k: [] for k in SETUPS}
@@ -113,6 +133,7 @@ def main() -> None:
         cluster.add_node(num_cpus=0, resources={"oracle": 1})
         ray.init(address=cluster.address, log_to_driver=False)
         ray.cloudpickle.register_pickle_by_value(heuristics)
+        weights = weights_bytes()
         try:
             for _ in range(args.repeats):
                 for key, (resources, workers) in SETUPS.items():
@@ -126,7 +147,8 @@ def main() -> None:
         return f"{fmt.format(min(values))}-{fmt.format(max(values))}"
 
     ratio = {k: [r["pairs_per_s"] / a["pairs_per_s"] for r, a in zip(runs[k], runs["a"])] for k in ("b", "c")}
-    print(f"\n{len(pool)} pairs, N = {args.runs}, {args.repeats} rounds; policy: {args.checkpoint or 'heuristic'}\n")
+    exits = "without" if args.no_early_exit else "with"
+    print(f"\n{len(pool)} pairs, N = {args.runs} {exits} early exit, {args.repeats} rounds; policy: {policy_name}\n")
     print("| setup | pair-tests/s | test s | driver gather s | nodes |\n|---|---|---|---|---|")
     for key in SETUPS:
         nodes = runs[key][0]["nodes"]
@@ -136,12 +158,13 @@ def main() -> None:
         r = ratio[k]
         print(f"| {NAMES[k][:3]}/(a) | {min(r):.2f}-{max(r):.2f} (median {statistics.median(r):.2f}) | | | |")
     a = min(runs["a"], key=lambda r: r["seconds"])  # the least disturbed one-worker test
-    print(f"\nbytes per test: D {pool_bytes} once per worker (first test), the policy {policy_bytes} per test,")
-    print(f"the results {a['results_bytes']} back to the driver\n")
-    print("Projection (a model from (a)'s costs, one worker per core; not measured):\n")
+    print(f"\nbytes: D {pool_bytes} once per worker (first test); per test the policy {policy_bytes} (the lunar-lander")
+    print(f"config's PPO weights: {weights}) to each node, the results {a['results_bytes']} back to the driver\n")
+    scale = args.project_pairs / len(pool)
+    print(f"Projection to {args.project_pairs} pairs (a model from (a)'s costs, one worker per core; not measured):\n")
     print("| workers | pairs per worker | pair-tests/s | speed-up | first test: D moved | then per test |")
     print("|---|---|---|---|---|---|")
-    projected = [projection(a, pool_bytes, policy_bytes, len(pool), k) for k in (8, 16, 64)]
+    projected = [projection(a, pool_bytes, weights, len(pool), scale, k) for k in (8, 16, 64)]
     for q in projected:
         print(
             f"| {q['workers']} | {q['pairs_per_worker']:.1f} | {q['pairs_per_s']:.1f} | {q['speed_up']:.1f} "
@@ -154,8 +177,10 @@ def main() -> None:
         runs=args.runs,
         measured=runs,
         ratios=ratio,
+        early_exit=not args.no_early_exit,
         pool_bytes=pool_bytes,
         policy_bytes=policy_bytes,
+        weights_bytes=weights,
         projection=projected,
     )
 

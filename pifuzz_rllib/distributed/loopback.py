@@ -154,11 +154,9 @@ class LoopbackCluster:
     ) -> Node:
         """Start the head, with its dashboard and job server; ports not given are free ones; ``flags``: more
         ``ray start`` options."""
-        ports = dict(zip(HEAD_PORTS, free_ports(len(HEAD_PORTS))))
-        ports.update({k: v for k, v in (("port", port), ("dashboard-port", dashboard_port)) if v})
-        self.gcs_port, self.dashboard_port = ports["port"], ports["dashboard-port"]
-        args = ["--head", "--dashboard-host=127.0.0.1", *(f"--{k}={v}" for k, v in ports.items())]
-        return self._start(args, num_cpus, resources or {}, object_store_mb, flags, head=True)
+        given = {k: v for k, v in (("port", port), ("dashboard-port", dashboard_port)) if v}
+        args = ["--head", "--dashboard-host=127.0.0.1"]
+        return self._start(args, num_cpus, resources or {}, object_store_mb, flags, given)
 
     def add_node(self, num_cpus: float, resources: dict[str, float] | None = None, object_store_mb: int = 100) -> Node:
         """Start a worker node that joins the head."""
@@ -166,10 +164,16 @@ class LoopbackCluster:
             raise PifuzzError("start the head first")
         return self._start([f"--address={self.address}"], num_cpus, resources or {}, object_store_mb, {})
 
-    def _start(self, args, num_cpus, resources, object_store_mb, flags, head=False) -> Node:
+    def _start(self, args, num_cpus, resources, object_store_mb, flags, head_ports=None) -> Node:
+        """``head_ports``: None for a worker node, else the head's ports given (the others are free ones)."""
+        head = head_ports is not None
         temp_dir = Path(tempfile.mkdtemp(prefix="n", dir=self.root))
-        # Every port of its own: defaults such as the agent's 52365 would collide with another Ray here.
-        ports = dict(zip(NODE_PORTS, free_ports(len(NODE_PORTS))))
+        # Every port of its own, chosen at once: defaults such as the agent's 52365 would collide with
+        # another Ray here.
+        names = NODE_PORTS + (HEAD_PORTS if head else ())
+        ports = {**dict(zip(names, free_ports(len(names)))), **(head_ports or {})}
+        if head:
+            self.gcs_port, self.dashboard_port = ports["port"], ports["dashboard-port"]
         node = Node(temp_dir, ports["node-manager-port"], num_cpus, resources, head)
         cmd = [
             RAY,

@@ -100,14 +100,21 @@ class PendingTest:
     def result(self, timeout: float | None = None, progress: Callable[[int], Any] | None = None) -> TestResult:
         """Wait for the test; ``progress(n)`` is told the number of pairs with a verdict meanwhile."""
         deadline = None if timeout is None else time.monotonic() + timeout
-        while not self.ready():  # watch the workers' nodes while the shards run
-            ray.wait(self._refs, num_returns=len(self._refs), timeout=NODE_POLL_S)
-            self._move_lost_shards()
+        parts: dict[int, dict] = {}  # fetched as each shard ends: a node lost later cannot take them along
+        while len(parts) < len(self._refs):
+            running = [ref for i, ref in enumerate(self._refs) if i not in parts]
+            done, _ = ray.wait(running, num_returns=len(running), timeout=NODE_POLL_S)
+            for i in [self._refs.index(ref) for ref in done]:
+                try:
+                    parts[i] = gather([self._refs[i]])[0]
+                except ray.exceptions.ObjectLostError:  # lost with its worker's node: moved once that is seen dead
+                    time.sleep(NODE_POLL_S)
+            self._move_lost_shards(parts)
             if progress is not None and self._counter is not None:
                 progress(min(len(self._oracle.pair_ids), ray.get(self._counter.get.remote())))
-            if deadline is not None and time.monotonic() > deadline:
-                break  # gather raises ray's GetTimeoutError
-        parts = gather(self._refs, timeout=0 if deadline is not None and not self.ready() else None)
+            if deadline is not None and time.monotonic() > deadline and len(parts) < len(self._refs):
+                raise ray.exceptions.GetTimeoutError(f"the test was not done within {timeout:g} s")
+        parts = [parts[i] for i in range(len(self._refs))]
         for worker, part in zip(self._workers, parts):  # Ray may have restarted a worker on another node
             if worker in self._oracle.nodes:
                 self._oracle.nodes[worker] = part["node_id"]
@@ -122,19 +129,16 @@ class PendingTest:
             shards_moved=self._moved,
         )
 
-    def _move_lost_shards(self) -> None:
-        """Resubmit the unfinished shards of workers lost with their node to the workers left.
+    def _move_lost_shards(self, parts: dict[int, dict]) -> None:
+        """Resubmit the shards without a result whose worker was lost with its node to the workers left.
 
         The lost worker is killed first, so its shard's result can never also arrive: each pair is
         counted once.
         """
         lost = self._oracle.drop_lost_workers()
-        if not lost:
-            return
         left = self._oracle.workers
-        done, _ = ray.wait(self._refs, num_returns=len(self._refs), timeout=0)
         for i, worker in enumerate(self._workers):
-            if worker in lost and self._refs[i] not in done:
+            if i not in parts and (worker in lost or worker not in left):
                 if not left:
                     raise PifuzzError(self._oracle.no_workers_left())
                 self._workers[i] = left[i % len(left)]
