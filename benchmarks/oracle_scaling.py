@@ -28,6 +28,7 @@ import argparse
 import statistics
 import time
 
+import numpy as np
 import ray
 from provenance import write_json
 
@@ -67,6 +68,7 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
         "nodes": len(set(result.worker_nodes)),
         "env_steps": result.env_steps,
         "max_pair_steps": max(r.env_steps for r in result.results),
+        "pair_steps": [r.env_steps for r in result.results],
         "results_bytes": nbytes(result.results),
         "shards": shards,
     }
@@ -74,19 +76,30 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
 
 def projection(a: dict, pool_bytes: int, weights_bytes: int, pairs: int, scale: float, workers: int) -> dict:
     """A model of a test of ``scale`` times (a)'s pool on ``workers`` workers, one per core, from (a)'s costs:
-    the work divides until a shard is down to its slowest pair (at (a)'s cost per env step); the driver's
-    gather grows with the pool, not with the workers."""
+    the work divides as the shards' env steps do (the largest shard decides), until a shard is down to its
+    slowest pair (at (a)'s cost per env step); the driver's gather grows with the pool, not the workers."""
     work = (a["seconds"] - a["gather_s"]) * scale  # one worker's compute for the whole pool
     longest = a["max_pair_steps"] * (a["seconds"] - a["gather_s"]) / a["env_steps"]
-    seconds = max(work / workers, longest) + a["gather_s"] * scale
+    skew = imbalance(a["pair_steps"], round(pairs * scale), workers)
+    seconds = max(work / workers * skew, longest) + a["gather_s"] * scale
     return {
         "workers": workers,
         "pairs_per_worker": pairs * scale / workers,
         "pairs_per_s": pairs * scale / seconds,
         "speed_up": work / seconds,
+        "imbalance": skew,
         "first_test_bytes": pool_bytes * scale * workers,
         "bytes_per_test": weights_bytes * workers + a["results_bytes"] * scale,
     }
+
+
+def imbalance(pair_steps: list[int], pairs: int, workers: int) -> float:
+    """The largest shard's env steps over the mean shard's, for ``pairs`` pairs in ``workers`` interleaved
+    shards, as ``Oracle.submit`` deals them: the measured pairs themselves, or for more pairs a resample of
+    their steps. ``workers`` / imbalance bounds the speed-up, however free the cores."""
+    steps = pair_steps if pairs == len(pair_steps) else np.random.default_rng(0).choice(pair_steps, pairs).tolist()
+    shards = [sum(steps[i::workers]) for i in range(workers)]
+    return max(shards) / (sum(shards) / workers)
 
 
 def weights_bytes() -> int:
@@ -162,12 +175,15 @@ def main() -> None:
     print(f"config's PPO weights: {weights}) to each node, the results {a['results_bytes']} back to the driver\n")
     scale = args.project_pairs / len(pool)
     print(f"Projection to {args.project_pairs} pairs (a model from (a)'s costs, one worker per core; not measured):\n")
-    print("| workers | pairs per worker | pair-tests/s | speed-up | first test: D moved | then per test |")
-    print("|---|---|---|---|---|---|")
+    two = imbalance(a["pair_steps"], len(pool), 2)
+    print(f"2 shards of this pool: the larger has {two:.3f} x the mean's env steps (speed-up bound {2 / two:.2f})\n")
+    print("| workers | pairs per worker | largest shard / mean | pair-tests/s | speed-up | D moved once | per test |")
+    print("|---|---|---|---|---|---|---|")
     projected = [projection(a, pool_bytes, weights, len(pool), scale, k) for k in (8, 16, 64)]
     for q in projected:
         print(
-            f"| {q['workers']} | {q['pairs_per_worker']:.1f} | {q['pairs_per_s']:.1f} | {q['speed_up']:.1f} "
+            f"| {q['workers']} | {q['pairs_per_worker']:.1f} | {q['imbalance']:.3f} | {q['pairs_per_s']:.1f} "
+            f"| {q['speed_up']:.1f} "
             f"| {q['first_test_bytes'] / 1e6:.1f} MB | {q['bytes_per_test'] / 1e6:.2f} MB |"
         )
     write_json(
