@@ -20,7 +20,7 @@ import pytest
 from pifuzz_rllib.core.config import load_config, to_yaml
 from pifuzz_rllib.core.fuzzer import fuzz
 from pifuzz_rllib.core.oracle import LockstepRunner
-from pifuzz_rllib.distributed.loopback import LoopbackCluster
+from pifuzz_rllib.distributed.loopback import RAY, LoopbackCluster
 from pifuzz_rllib.io.pool import read_pool, write_pool
 from pifuzz_rllib.rllib.policy import resolve
 
@@ -80,7 +80,7 @@ def pifuzz(cluster, auth, *args, timeout=300) -> subprocess.CompletedProcess:
 
 def ray_list(cluster, auth, kind: str) -> list[dict]:
     """``ray list KIND`` of the cluster (the State API, through the CLI: this process stays out of it)."""
-    cmd = ["ray", "list", kind, "--address", cluster.address, "--format", "json", "--detail", "--limit", "1000"]
+    cmd = [RAY, "list", kind, "--address", cluster.address, "--format", "json", "--detail", "--limit", "1000"]
     out = subprocess.run(cmd, env={**os.environ, **auth}, capture_output=True, text=True, check=True).stdout
     return json.loads(out) if out.strip().startswith("[") else []
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from pifuzz_rllib.distributed.loopback import free_ports, node_processes
+from pifuzz_rllib.distributed.loopback import RAY, free_ports, node_processes
 
 BIN = Path(sys.executable).parent  # ray, pifuzz
 SMOKE = ["--config", "dynamic-obstacles", "--smoke", "--modes", "guided", "standard", "--seeds", "0"]
@@ -59,7 +59,7 @@ def head(tmp_path):
 
 
 def submit(env, info, name: str, *args: str) -> None:
-    cmd = ["ray", "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
+    cmd = [RAY, "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
     cmd += ["--submission-id", name, "--", "pifuzz", "sweep", *args]
     done = subprocess.run(cmd, env={**env, "RAY_AUTH_MODE": "token"}, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
