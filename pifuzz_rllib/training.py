@@ -188,6 +188,7 @@ class GuidedTraining:
             resources=o.resources,
             retries=o.retries,
             stall_timeout=o.stall_timeout_s,
+            start_timeout=o.start_timeout,
         )
         self.settings = run.oracle.settings(run.seed)
         self.tb = SummaryWriter(str(self.out / "tb"))

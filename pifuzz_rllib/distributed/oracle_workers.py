@@ -5,13 +5,17 @@ it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test) and each worker's pair ids. ``Oracle.submit`` returns at
 once with a ``PendingTest``; training keeps going and collects the result when
 ``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
-cluster nodes that offer it, so oracle capacity scales apart from the learners.
+cluster nodes that offer it, so oracle capacity scales apart from the learners;
+each worker's node is recorded in the test's result.
 
 Faults. Each test has its own retry budget (``retries``, ``oracle.retries``): a
 worker that dies during a test (killed, out of memory, its node lost) is
 replaced by a new worker, which fetches D again, and its shard is tested again
 from the start; a shard's result is taken once, so nothing is counted twice and
-the verdicts are those of a test without the fault. A test whose workers die
+the verdicts are those of a test without the fault. A worker lost with its
+node is not replaced (Ray may find no capacity for it): it is dropped, and its
+shard moves to a worker still alive; with none left the test ends as below. A
+test whose workers die
 more often than its budget allows, or in which no pair is settled for
 ``stall_timeout`` seconds (a worker that hangs, or cannot be placed again), ends
 with ``TestIncomplete``: one line naming the pairs that were not tested, with
@@ -34,12 +38,13 @@ from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, reset_seeds
-from pifuzz_rllib.distributed.progress import Counter
+from pifuzz_rllib.distributed.progress import Counter, on_driver_node
 from pifuzz_rllib.rllib.policy import PolicySnapshot, resolve
 
 RETRIES = 3  # worker deaths one test survives
 STALL_TIMEOUT = 900.0  # seconds without a settled pair after which a test is given up
 SHOWN_PAIRS = 30  # untested pair ids named in the error line
+PLACE_GRACE_S = 10.0  # how long, after a node was lost, a replacement may take to be placed before its shard moves
 # What a lost worker (killed, out of memory, its node gone) looks like to the driver.
 LOST = (
     ray.exceptions.RayActorError,
@@ -92,11 +97,16 @@ class OracleWorker:
             "reset_outcomes": reset_outcomes,
             "reset_steps": reset_steps,
             "seconds": time.perf_counter() - start,
+            "node_id": ray.get_runtime_context().get_node_id(),
         }
 
     @ray.method(concurrency_group="control")
     def pid(self) -> int:
         return os.getpid()
+
+    @ray.method(concurrency_group="control")
+    def node_id(self) -> str:
+        return ray.get_runtime_context().get_node_id()
 
 
 def pair_list(ids: list[int], shown: int = SHOWN_PAIRS) -> str:
@@ -129,11 +139,12 @@ class TestIncomplete(Incomplete):
 
 @dataclasses.dataclass
 class _Shard:
-    slot: int  # the worker slot of the Oracle
+    index: int
+    worker: Any  # the worker handle it runs on
     pair_ids: list[int]
     reset_seeds: list[int]
     ref: Any = None  # the ObjectRef of the running attempt
-    worker: Any = None  # the worker handle it runs on
+    since: float = 0.0  # when that attempt was submitted (time.monotonic)
     part: dict | None = None  # the result, once taken
 
 
@@ -142,7 +153,7 @@ class PendingTest:
 
     def __init__(self, oracle: Oracle, args: tuple, shards: list[_Shard], name: str, counter, retries: int):
         self._oracle, self._args, self._shards, self._name = oracle, args, shards, name
-        self._counter, self._retries, self.deaths = counter, retries, 0
+        self._counter, self._retries, self.deaths, self.moved = counter, retries, 0, 0
         self._started = time.perf_counter()
         self._progress_at, self._base = time.monotonic(), self._count()
         self._settled = self._base
@@ -160,8 +171,43 @@ class PendingTest:
             self._counter = None  # progress unknown: only finished shards count as progress now
             return None
 
+    def _move(self, shard: _Shard) -> None:
+        """Run ``shard`` on a started worker that is left (its own was lost with its node)."""
+        live = self._oracle.started_workers()
+        if not live:
+            if self._oracle.workers:  # only workers still being placed: wait for them
+                shard.worker = self._oracle.workers[shard.index % len(self._oracle.workers)]
+                self._run(shard)
+                return
+            raise self._incomplete(self._oracle.no_workers_left())
+        shard.worker = live[shard.index % len(live)]
+        self.moved += 1
+        self._run(shard)
+
+    def _unstick(self) -> None:
+        """Move the running shards whose worker was lost with its node, or waits since a node was lost for a
+        replacement that finds no capacity (for ``PLACE_GRACE_S``)."""
+        self._oracle.drop_lost_workers()
+        for shard in self._shards:
+            if shard.part is not None:
+                continue
+            if shard.worker not in self._oracle.workers:  # replaced by another test, or lost with its node
+                new = self._oracle.successor(shard.worker)
+                if new is None:
+                    self._move(shard)
+                else:
+                    shard.worker = new
+                    self._run(shard)
+            elif (
+                self._oracle.lost_nodes
+                and not self._oracle.started(shard.worker)
+                and time.monotonic() - shard.since > PLACE_GRACE_S
+            ):
+                self._oracle.drop(shard.worker)
+                self._move(shard)
+
     def _run(self, shard: _Shard) -> None:
-        shard.worker = self._oracle.worker(shard.slot)
+        shard.since = time.monotonic()
         pool, source, settings, name = self._args
         shard.ref = shard.worker.test.remote(
             pool, source, shard.pair_ids, settings, shard.reset_seeds, name, self._counter
@@ -169,6 +215,7 @@ class PendingTest:
 
     def _poll(self, timeout: float) -> bool:
         """Take the shards that finished within ``timeout`` s; True when all have."""
+        self._unstick()
         running = [s for s in self._shards if s.part is None]
         if running:
             refs = [s.ref for s in running]
@@ -191,8 +238,13 @@ class PendingTest:
                     f"oracle workers died {self.deaths} times (retry budget {self._retries} per test; "
                     f"last: {type(e).__name__})"
                 ) from None
-            self._oracle.replace(shard.slot, shard.worker)
-            self._run(shard)
+            self._oracle.drop_lost_workers()
+            new = self._oracle.successor(shard.worker)
+            if new is None:  # lost with its node
+                self._move(shard)
+            else:
+                shard.worker = new
+                self._run(shard)
             self._progress_at = time.monotonic()
         except ray.exceptions.RayTaskError as e:
             if isinstance(e.cause, PifuzzError):  # the policy or the input, not a fault: retrying would not help
@@ -249,6 +301,8 @@ class PendingTest:
             reset_outcomes=[x for p in parts for x in p["reset_outcomes"]],
             env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
             seconds=time.perf_counter() - self._started,
+            worker_nodes=[p["node_id"] for p in parts],
+            shards_moved=self.moved,
         )
 
     def _incomplete(self, why: str) -> TestIncomplete:
@@ -293,34 +347,86 @@ class Oracle:
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
         # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
         self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
-        self._counter = Counter.remote()  # pairs settled, by all tests: progress, and stalls
+        self._counter = Counter.options(**on_driver_node()).remote()  # pairs settled, by all tests: progress, stalls
+        self._needs = f"each needs {num_cpus} CPU and {resources or 'no custom resources'}"
         self.replaced = 0  # workers replaced after a death, over the oracle's life
+        self._replaced_by: dict = {}  # a dead worker -> the one that took its place
+        self._starting: dict = {}  # a replacement -> the ref of its node id, until it has started
         k = workers or default_workers(num_cpus)
         self.workers = [OracleWorker.options(**self._options).remote(pool.domain) for _ in range(k)]
-        started, _ = ray.wait([w.pid.remote() for w in self.workers], num_returns=k, timeout=start_timeout)
+        nodes = [w.node_id.remote() for w in self.workers]
+        started, _ = ray.wait(nodes, num_returns=k, timeout=start_timeout)
         if len(started) < k:
             self.shutdown()
             raise PifuzzError(
-                f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: each needs "
-                f"{num_cpus} CPU and {resources or 'no custom resources'}; "
+                f"only {len(started)} of {k} oracle workers started in {start_timeout:.0f} s: {self._needs}; "
                 f"the cluster has {_compute(ray.cluster_resources())}"
             )
+        self.nodes: dict = dict(zip(self.workers, ray.get(nodes)))  # where each worker runs (None: not known yet)
+        self.lost_nodes: set[str] = set()
 
-    def worker(self, slot: int):
-        return self.workers[slot]
+    def successor(self, dead):
+        """The worker in the place of ``dead``: a new one (or the one another test made already), or None if
+        ``dead`` was lost with its node."""
+        if dead in self._replaced_by:
+            new = self._replaced_by[dead]
+            return new if new in self.workers else None
+        if dead not in self.workers:
+            return None
+        slot = self.workers.index(dead)
+        ray.kill(dead)  # frees its resources at once if Ray has not noticed the death yet
+        self.nodes.pop(dead, None)
+        new = OracleWorker.options(**self._options).remote(self.pool.domain)
+        self.workers[slot], self._replaced_by[dead] = new, new
+        self.nodes[new], self._starting[new] = None, new.node_id.remote()
+        self.replaced += 1
+        return new
 
-    def replace(self, slot: int, dead) -> None:
-        """A new worker in ``slot``, unless another test has replaced the ``dead`` one already."""
-        if self.workers[slot] is dead:
-            ray.kill(dead)  # frees its resources at once if Ray has not noticed the death yet
-            self.workers[slot] = OracleWorker.options(**self._options).remote(self.pool.domain)
-            self.replaced += 1
+    def started(self, worker) -> bool:
+        """Whether ``worker`` has been placed and started (its node is then known)."""
+        if self.nodes.get(worker) is not None:
+            return True
+        ref = self._starting.get(worker)
+        if ref is None or not ray.wait([ref], timeout=0)[0]:
+            return False
+        try:
+            self.nodes[worker] = ray.get(ref)
+        except LOST:
+            return False
+        del self._starting[worker]
+        return True
+
+    def started_workers(self) -> list:
+        return [w for w in self.workers if self.started(w)]
+
+    def drop(self, worker) -> None:
+        """Kill ``worker`` and take it out of the oracle."""
+        ray.kill(worker, no_restart=True)
+        self.workers = [w for w in self.workers if w is not worker]
+        self.nodes.pop(worker, None)
+        self._starting.pop(worker, None)
+
+    def drop_lost_workers(self) -> set:
+        """Kill and drop the workers whose node has died (Ray may find no capacity to restart them); returns them."""
+        alive = {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+        lost = [w for w in self.workers if self.nodes.get(w) is not None and self.nodes[w] not in alive]
+        for w in lost:
+            self.lost_nodes.add(self.nodes[w])
+            self.drop(w)
+        return set(lost)
+
+    def no_workers_left(self) -> str:
+        lost = ", ".join(sorted(n[:12] for n in self.lost_nodes))
+        return (
+            f"the oracle lost every worker with its node ({lost}) and none is left: {self._needs}; "
+            f"the cluster now has {_compute(ray.cluster_resources())}"
+        )
 
     def lost_counter(self, counter) -> None:
         """A new counter for the next tests, unless another test has replaced the lost one already."""
         if self._counter is counter:
             ray.kill(counter)
-            self._counter = Counter.remote()
+            self._counter = Counter.options(**on_driver_node()).remote()
 
     def submit(
         self,
@@ -341,11 +447,14 @@ class Oracle:
         """
         del progress
         source = ray.put(policy) if isinstance(policy, PolicySnapshot) else policy
+        self.drop_lost_workers()
         k = len(self.workers)
+        if k == 0:
+            raise PifuzzError(self.no_workers_left())
         seeds = reset_seeds(settings.seed, reset_episodes)
         counter = self._counter
         # D travels as a ref inside a list: a worker fetches it once, a new worker again.
-        shards = [_Shard(i, self.pair_ids[i::k], seeds[i::k]) for i in range(k)]
+        shards = [_Shard(i, w, self.pair_ids[i::k], seeds[i::k]) for i, w in enumerate(self.workers)]
         return PendingTest(self, ([self._pool_ref], source, settings, name), shards, name, counter, self.retries)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
