@@ -214,15 +214,19 @@ def _test(args: argparse.Namespace) -> None:
         stall_timeout=oracle_config.stall_timeout_s,
         start_timeout=oracle_config.start_timeout,
     )
-    with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
-        pending = oracle.submit(
-            source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}", progress=True
-        )
-        try:
-            result, incomplete = pending.result(progress=lambda n: bar.update(n - bar.n)), None
-        except TestIncomplete as e:  # workers lost beyond the test's budget: keep what was tested
-            result, incomplete = e.partial, e
-    _write_test_results(args, pool, oracle, settings, result, incomplete)
+    try:
+        with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
+            pending = oracle.submit(
+                source, settings, oracle_config.reset_episodes, name=f"policy {args.policy}", progress=True
+            )
+            try:
+                result, incomplete = pending.result(progress=lambda n: bar.update(n - bar.n)), None
+            except TestIncomplete as e:  # workers lost beyond the test's budget: keep what was tested
+                result, incomplete = e.partial, e
+    finally:  # the workers hold CPUs of a Ray that may outlive this command (a cluster, or a caller's own)
+        workers = len(oracle.workers)
+        oracle.shutdown()
+    _write_test_results(args, pool, workers, settings, result, incomplete)
     if incomplete is not None:
         raise incomplete.with_output(args.out)
     if args.report:
@@ -261,7 +265,7 @@ def _summary_of(result) -> dict:
     }
 
 
-def _write_test_results(args, pool, oracle, settings, result, incomplete) -> None:
+def _write_test_results(args, pool, workers: int, settings, result, incomplete) -> None:
     """The results file of ``pifuzz test``: every pair tested (all of D, or those tested before the workers were
     lost: the header's ``untested_pairs`` lists the others)."""
     from pifuzz_rllib.io.results import write_results
@@ -272,7 +276,7 @@ def _write_test_results(args, pool, oracle, settings, result, incomplete) -> Non
     info = {
         "policy": args.policy,
         "pool": str(args.pool),
-        "workers": len(oracle.workers),
+        "workers": workers,
         "worker_nodes": result.worker_nodes,
         "shards_moved": result.shards_moved,
         "settings": dataclasses.asdict(settings),
