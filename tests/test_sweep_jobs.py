@@ -84,10 +84,11 @@ def test_a_smoke_sweep_as_ray_jobs_is_interrupted_resumed_and_summarised(head, t
     client = JobSubmissionClient(info["dashboard"], headers={"Authorization": f"Bearer {token}"})
     storage = tmp_path / "sweep"
     submit(env, info, "smoke", *SMOKE, "--storage", str(storage))
-    deadline = time.monotonic() + 300
+    deadline = time.monotonic() + 600  # a bound on a hang, not on speed (a loaded machine is slow)
     # 2 CPUs hold one trial at a time: the second starts once the first has finished.
     while len(list(storage.glob("*-seed0/config.yaml"))) < 2:
-        assert time.monotonic() < deadline and client.get_job_status("smoke") in {JobStatus.PENDING, JobStatus.RUNNING}
+        running = client.get_job_status("smoke") in {JobStatus.PENDING, JobStatus.RUNNING}
+        assert time.monotonic() < deadline and running, client.get_job_logs("smoke")[-3000:]
         time.sleep(0.2)
     os.kill(int(client.get_job_info("smoke").driver_info.pid), signal.SIGINT)  # Tune saves its state and stops
     status, logs = wait_for(client, "smoke")
