@@ -187,8 +187,9 @@ def test_a_killed_env_runner_gets_the_last_broadcast_again_and_its_empty_iterati
 
 def test_a_test_of_weights_already_tested_adds_nothing_to_c(tmp_path, pool_path):
     still = {"train.iterations": 2, "train.test_frequency": 0.5, "train.hyperparameters.lr": 0.0}  # never learns
-    # Discounted, an earlier crash from s' is a lower return: the untrained policy of seed 1 has bugs (6 on this pool).
-    run = training(tmp_path, pool_path, "standard", **still, **{"seed": 1, "oracle.runs": 1, "oracle.discount": 0.9})
+    # Sampled actions of the untrained policy collide; discounted, an earlier collision from s' is a lower return.
+    noisy = {"seed": 1, "oracle.runs": 1, "oracle.discount": 0.9, "oracle.greedy": False}
+    run = training(tmp_path, pool_path, "standard", **still, **noisy)
     try:
         run.train()
     finally:
