@@ -184,11 +184,21 @@ def test_a_policy_that_raises_is_named_in_one_error():
 
 
 @pytest.mark.parametrize(
-    "bad",
-    [lambda o: np.full(len(o), 7), lambda o: np.ones((len(o), 2), dtype=np.int64), lambda o: np.full(len(o), 0.5)],
+    "bad, message",
+    [
+        (
+            lambda o: np.full(len(o), 7),
+            r"^p: policy action 7 is outside the action space Discrete\(2\) \(actions 0 to 1\)$",
+        ),
+        (lambda o: np.ones((len(o), 2), dtype=np.int64), "do not fit the action space Discrete"),
+        (
+            lambda o: np.full(len(o), 0.5),
+            r"^p: policy actions of dtype float64 are not integers, as Discrete\(2\) needs$",
+        ),
+    ],
 )
-def test_actions_that_do_not_fit_the_action_space_are_refused(bad):
-    with pytest.raises(PifuzzError, match="do not fit the action space Discrete"):
+def test_actions_that_do_not_fit_the_action_space_are_refused(bad, message):
+    with pytest.raises(PifuzzError, match=message):
         LockstepRunner(toy.Line(), bad, OracleSettings(), name="p").test(toy.line_pairs([1]))
 
 
