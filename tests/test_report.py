@@ -104,9 +104,9 @@ def test_a_train_log_of_another_schema_version_is_refused(capsys, tmp_path):
     write_run(tmp_path / "r", "guided", 3, [(0.5, 4)])
     domain = load_config("configs/dynamic-obstacles.yaml").domain.build()
     log = tmp_path / "r" / "train-log.parquet"
-    write_table(log, read_train_log(log, domain), TRAIN_SCHEMA, TRAIN_KIND, domain, version=3, mode="guided", seed="3")
+    write_table(log, read_train_log(log, domain), TRAIN_SCHEMA, TRAIN_KIND, domain, version=1, mode="guided", seed="3")
     assert main(["summary", str(tmp_path / "r")]) == EXIT_BAD_INPUT
-    assert "train-log schema version 3; this pifuzz reads version 2" in capsys.readouterr().err
+    assert "train-log schema version 1; this pifuzz reads version 2 or 3" in capsys.readouterr().err
 
 
 def test_a_sweep_folder_stands_for_the_runs_inside_it(tmp_path):
