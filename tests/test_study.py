@@ -4,6 +4,7 @@ regenerated from the run logs, which `pifuzz results --check` holds it to."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,3 +148,10 @@ def test_a_study_whose_runs_are_of_another_domain_is_refused(tmp_path, capsys):
     path.write_text(path.read_text().replace("domain: lunar-lander", "domain: goto-object"))
     assert main(["results", str(results), "--check"]) == EXIT_BAD_INPUT
     assert "the runs are of ['lunar-lander'], not 'goto-object'" in capsys.readouterr().err
+
+
+def test_the_committed_results_match_their_logs(capsys):
+    """results/RESULTS.md's tables are what the committed run logs give: the write-up cannot drift from the data."""
+    results = Path(__file__).resolve().parent.parent / "results"
+    assert main(["results", str(results), "--check"]) == 0, capsys.readouterr().err
+    assert "matches its logs" in capsys.readouterr().out

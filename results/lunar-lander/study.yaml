@@ -1,0 +1,31 @@
+domain: lunar-lander
+pool: lunar-guard.parquet
+pool_sha256: aaa67a214e8a7062d9d52710db1d607b21ae3660751ededf935dcb90b91b09aa
+pool_command: pifuzz fuzz --config lunar-lander --pairs 200 --seed 0 --workers 2 --out lunar-200.parquet && pifuzz pool filter lunar-200.parquet --guard --out lunar-guard.parquet
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; shared by two or three training runs at a time and test suites
+verdicts:
+- return
+- return_solved
+- outcome
+intervals: 5
+runs:
+- folder: guided-return-seed0
+  command: pifuzz train --config lunar-lander --mode guided --seed 0 --verdict return --pool lunar-guard.parquet --out lunar/guided-return-seed0 --quiet
+  commit: 654c8af
+  date: '2026-12-17'
+  wall_seconds: 4601.0
+- folder: standard-seed0
+  command: pifuzz train --config lunar-lander --mode standard --seed 0 --verdict return_solved --pool lunar-guard.parquet --out lunar/standard-seed0 --quiet
+  commit: 654c8af
+  date: '2026-12-17'
+  wall_seconds: 2260.0
+- folder: standard-seed1
+  command: pifuzz train --config lunar-lander --mode standard --seed 1 --verdict return_solved --pool lunar-guard.parquet --out lunar/standard-seed1 --quiet
+  commit: 654c8af
+  date: '2026-12-17'
+  wall_seconds: 4591.0
+- folder: standard-seed2
+  command: pifuzz train --config lunar-lander --mode standard --seed 2 --verdict return_solved --pool lunar-guard.parquet --out lunar/standard-seed2 --quiet
+  commit: 654c8af
+  date: '2026-12-17'
+  wall_seconds: 4621.0
