@@ -353,6 +353,7 @@ def test_training_goes_on_while_a_test_runs(tmp_path, pool_path):
     assert all(r["tests_in_flight"] >= 1 for r in rows[1 : first - 1])
 
 
+@pytest.mark.slow  # opt-in (-m slow): tests/test_sweep_jobs.py runs a two-trial sweep end to end in the default run
 def test_a_tune_sweep_runs_one_trial_per_mode_and_seed(tmp_path, pool_path):
     from pifuzz_rllib.sweep import Sweep, sweep, trial_dir
 

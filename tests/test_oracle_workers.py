@@ -105,7 +105,8 @@ def test_the_pool_is_put_in_the_object_store_once(ray_session, monkeypatch):
     assert len(puts) == 1 and len(puts[0][1]) == len(first.results)  # D, once; the tests put nothing
 
 
-@pytest.mark.parametrize("name", ["lunar-lander", "bipedal"])
+# bipedal is opt-in (-m slow): lunar-lander checks the same Box2D replay and RLlib module path in the default run
+@pytest.mark.parametrize("name", ["lunar-lander", pytest.param("bipedal", marks=pytest.mark.slow)])
 def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_session, name, tmp_path):
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune.registry import register_env
