@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--json", help="write the rows and correlations here")
     args = p.parse_args(argv)
 
-    from pifuzz_rllib.cli import _policy_source
+    from pifuzz_rllib.cli.common import policy_source as _policy_source
 
     config = load_config(args.config)
     domain = config.domain.build()

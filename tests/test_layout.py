@@ -94,7 +94,7 @@ def test_the_core_needs_neither_ray_nor_rllib():
 
 def test_only_the_cli_imports_inside_functions():
     for p in SOURCES:
-        if p.name == "cli.py":
+        if layer(module_name(p)) == "cli":
             continue
         late = [name for name, in_function in imports(p) if in_function]
         assert not late, f"{module_name(p)} imports {late} inside a function"

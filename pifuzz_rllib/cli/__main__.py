@@ -1,0 +1,7 @@
+"""``python -m pifuzz_rllib.cli``."""
+
+import sys
+
+from pifuzz_rllib.cli import main
+
+sys.exit(main())
