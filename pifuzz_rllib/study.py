@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pydantic
@@ -39,12 +40,28 @@ BLOCK = re.compile(r"<!-- generated: (?P<name>[\w./-]+) -->\n(?P<body>.*?)<!-- e
 
 
 class StudyRun(pydantic.BaseModel):
+    """A finished run, as ``pifuzz study run`` records it."""
+
     model_config = pydantic.ConfigDict(extra="forbid")
     folder: str  # relative to the domain's folder
     command: str
-    commit: str
+    commit: str  # the code's commits, one per segment if they differ (a run resumed on newer code)
     date: str
-    wall_seconds: float
+    wall_seconds: float  # summed over the run's segments (starts and resumes)
+    load: tuple[float, float] | None = None  # the machine's 1-minute load average while it ran: lowest, highest
+    segments: int = 1  # starts and resumes it took
+
+
+class PlannedRun(pydantic.BaseModel):
+    """A run the study plans: ``pifuzz train --mode MODE --seed SEED --verdict VERDICT`` on the study's pool."""
+
+    model_config = pydantic.ConfigDict(extra="forbid")
+    folder: str = pydantic.Field(pattern=r"^[\w.-]+$")
+    mode: Literal["guided", "standard", "control"]
+    seed: int = pydantic.Field(ge=0)
+    verdict: Literal["return", "return_solved", "outcome"] = "return"
+    config: str | None = None  # a shipped config's name or a path; default: the study's domain's shipped config
+    options: list[str] = pydantic.Field(default_factory=list)  # more pifuzz train flags, e.g. [--iterations, "40"]
 
 
 class Study(pydantic.BaseModel):
@@ -52,26 +69,45 @@ class Study(pydantic.BaseModel):
 
     model_config = pydantic.ConfigDict(extra="forbid")
     domain: str
-    pool: str  # the pool's file name where it was made (not committed)
+    pool: str  # the pool's file, beside study.yaml
     pool_sha256: str
     pool_command: str
     machine: str
     verdicts: list[str]  # the readings of the figures and tables, the run's own verdict first
     intervals: int = 5
     reward_range: tuple[float, float] | None = None
-    runs: list[StudyRun]
+    plan: list[PlannedRun] = pydantic.Field(default_factory=list)
+    runs: list[StudyRun] = pydantic.Field(default_factory=list)
+
+    @pydantic.model_validator(mode="after")
+    def _folders_unique(self) -> Study:
+        for kind, folders in (("plan", [p.folder for p in self.plan]), ("runs", [r.folder for r in self.runs])):
+            twice = sorted({f for f in folders if folders.count(f) > 1})
+            if twice:
+                raise ValueError(f"{kind}: folder(s) {twice} appear more than once")
+        return self
 
 
-def load_study(folder: Path) -> tuple[Study, list[RunSummary]]:
-    path = folder / "study.yaml"
+def read_study(path: Path) -> tuple[Path, Study]:
+    """(the study's folder, the validated study file) of ``path``: a study file or the folder holding one."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "study.yaml"
     try:
         raw = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as e:
         raise PifuzzError(f"{path}: cannot read the study: {' '.join(str(e).split())}") from None
-    study = validate(Study, raw, str(path))
+    return path.parent, validate(Study, raw, str(path))
+
+
+def load_study(folder: Path) -> tuple[Study, list[RunSummary]]:
+    """The study of ``folder`` and a summary of each finished run."""
+    _, study = read_study(folder)
     runs = [summarise(folder / r.folder) for r in study.runs]
-    if {r.domain for r in runs} != {study.domain}:
-        raise PifuzzError(f"{path}: the runs are of {sorted({r.domain for r in runs})}, not {study.domain!r}")
+    if {r.domain for r in runs} - {study.domain}:
+        raise PifuzzError(
+            f"{folder / 'study.yaml'}: the runs are of {sorted({r.domain for r in runs})}, not {study.domain!r}"
+        )
     return study, runs
 
 
@@ -136,7 +172,7 @@ def comparison(guided: list[float], standard: list[float]) -> str:
 
 def final_table(runs: list[RunSummary], verdicts: list[str]) -> str:
     """Per mode: runs, final return, and per verdict the final bugs and the fix rate (mean ± SD over seeds);
-    then guided − standard with Welch's 95% CI and the U test's p."""
+    then guided − standard and guided − control, each with Welch's 95% CI and the U test's p."""
     groups = by_mode(runs)
     head = ["mode", "runs", "final return"]
     for v in verdicts:
@@ -150,28 +186,31 @@ def final_table(runs: list[RunSummary], verdicts: list[str]) -> str:
             row[f"fix rate ({v})"] = [fix_rate(r, v) for r in group]
         values[mode] = row
         lines.append(f"| {mode} | {len(group)} | " + " | ".join(mean_sd(row[k]) for k in head[2:]) + " |")
-    if {"guided", "standard"} <= set(values):
-        cells = []
-        for k in head[2:]:
-            g = [x for x in values["guided"][k] if math.isfinite(x)]
-            s = [x for x in values["standard"][k] if math.isfinite(x)]
-            cells.append(comparison(g, s))
-        lines.append("| guided − standard | | " + " | ".join(cells) + " |")
+    for other in ("standard", "control"):
+        if {"guided", other} <= set(values):
+            cells = []
+            for k in head[2:]:
+                g = [x for x in values["guided"][k] if math.isfinite(x)]
+                o = [x for x in values[other][k] if math.isfinite(x)]
+                cells.append(comparison(g, o))
+            lines.append(f"| guided − {other} | | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def runs_table(study: Study, runs: list[RunSummary]) -> str:
-    """One row per run: seed, budget, final return and bugs under each reading."""
+    """One row per run: seed, budget (iterations, env steps, wall time and the machine's load while it ran),
+    final return and bugs under each reading."""
     head = (
-        "| mode | seed | iterations (env steps) | wall s | final return | "
+        "| mode | seed | iterations (env steps) | wall s | load | final return | "
         + " | ".join(f"final bugs ({v})" for v in study.verdicts)
         + " | commit |"
     )
-    lines = [head, "|---" * (6 + len(study.verdicts)) + "|"]
+    lines = [head, "|---" * (7 + len(study.verdicts)) + "|"]
     for meta, r in zip(study.runs, runs):
         bugs = " | ".join(str(final(r, v)[1]) for v in study.verdicts)
+        load = "-" if meta.load is None else f"{meta.load[0]:.1f}-{meta.load[1]:.1f}"
         lines.append(
-            f"| {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {meta.wall_seconds:.0f} "
+            f"| {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {meta.wall_seconds:.0f} | {load} "
             f"| {final(r, study.verdicts[0])[0]:.2f} | {bugs} | {meta.commit} |"
         )
     return "\n".join(lines)
@@ -208,8 +247,33 @@ def interval_bugs(runs: list[RunSummary], edges: np.ndarray) -> list[list[int]]:
     return out
 
 
+def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
+    """One row per domain, under its study's own verdict: finished runs per arm (of those planned), final return
+    and final bugs per arm (mean ± SD), and guided − standard and guided − control of the final bugs."""
+    arms = ("standard", "guided", "control")
+    head = ["domain", "verdict", "runs (s / g / c)"]
+    head += [f"final return: {a}" for a in arms] + [f"final bugs: {a}" for a in arms]
+    head += ["final bugs: guided − standard", "final bugs: guided − control"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for study, runs in found:
+        verdict = study.verdicts[0]
+        groups = by_mode(runs)
+        returns = {a: [final(r, verdict)[0] for r in groups.get(a, [])] for a in arms}
+        bugs = {a: [float(final(r, verdict)[1]) for r in groups.get(a, [])] for a in arms}
+        planned = {a: sum(p.mode == a for p in study.plan) for a in arms}
+        counts = " / ".join(f"{len(groups.get(a, []))}" + (f" of {planned[a]}" if planned[a] else "") for a in arms)
+        cells = [study.domain, verdict, counts]
+        cells += [mean_sd(returns[a]) for a in arms] + [mean_sd(bugs[a]) for a in arms]
+        cells += [comparison(bugs["guided"], bugs[a]) for a in ("standard", "control")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
-    """Every generated block of one domain, by name."""
+    """Every generated block of one domain, by name (each a placeholder line while no run has finished)."""
+    if not runs:
+        names = ["runs", "final", *(f"intervals-{v}" for v in study.verdicts)]
+        return {f"{study.domain}/{n}": "*No run of this study has finished yet.*" for n in names}
     out = {f"{study.domain}/runs": runs_table(study, runs), f"{study.domain}/final": final_table(runs, study.verdicts)}
     for v in study.verdicts:
         out[f"{study.domain}/intervals-{v}"] = intervals_table(study, runs, v)
@@ -303,10 +367,11 @@ def regenerate(results: Path, check: bool = False) -> list[str]:
     doc = results / "RESULTS.md"
     text = doc.read_text() if doc.exists() else ""
     fresh: dict[str, str] = {}
-    for folder in studies(results):
-        study, runs = load_study(folder)
+    found = [load_study(folder) for folder in studies(results)]
+    fresh["summary"] = summary_table(found)
+    for study, runs in found:
         fresh |= blocks(study, runs)
-        if not check:
+        if not check and runs:
             for v in study.verdicts:
                 plot_intervals(study, runs, v, results / "figures" / f"{study.domain}-{v}.png")
             plot_fix_rates(study, runs, results / "figures" / f"{study.domain}-fix-rate.png")

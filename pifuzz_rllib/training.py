@@ -118,6 +118,13 @@ def sampled_steps(result: dict, lifetime_before: int) -> float:
     return 0.0 if math.isnan(n) else n
 
 
+def uniform_starts(states: list, k: int, seed: int) -> list:
+    """``k`` of ``states`` drawn i.i.d. uniformly with replacement (``numpy.random.default_rng(seed)``): the
+    control arm's starts, D's s states whatever the oracle says of them."""
+    idx = np.random.default_rng(seed).integers(len(states), size=k)
+    return [states[i] for i in idx]
+
+
 @dataclasses.dataclass
 class InFlight:
     test: int
@@ -129,7 +136,8 @@ class InFlight:
 
 
 class GuidedTraining:
-    """One run of Algorithm 1 (``mode="guided"``) or of ordinary training with the same tests (``"standard"``)."""
+    """One run of Algorithm 1 (``mode="guided"``), of ordinary training with the same tests (``"standard"``), or
+    of the control arm (``"control"``: guided mode's p*, but episodes start at s states of D drawn uniformly)."""
 
     def __init__(
         self,
@@ -299,9 +307,20 @@ class GuidedTraining:
 
     def p_star(self) -> float:
         """p* from the current window (0 in standard mode)."""
-        if self.mode != "guided":
+        if self.mode == "standard":
             return 0.0
         return p_star(list(self.window), self.t.alpha, self.t.pstar_normalisation)
+
+    def starts(self, unique: int, seed: int) -> list:
+        """The batch of start states broadcast to the runners: ``starts_batch`` states of C, multiplicity-weighted
+        (guided); as many s states of D drawn uniformly, bug or not (control), once C holds a state, so that the
+        share of episodes started away from resets follows guided mode's rule; none in standard mode or while C
+        is empty."""
+        if self.mode == "standard" or unique == 0:
+            return []
+        if self.mode == "guided":
+            return self.c.sample(self.t.starts_batch, seed)
+        return uniform_starts(self.pool.s, self.t.starts_batch, seed)
 
     def _submit_test(self) -> int:
         test = len(self.records) + len(self.in_flight)
@@ -350,10 +369,10 @@ class GuidedTraining:
     def _broadcast(self, unique: int) -> float:
         """Send p* and a batch of C's states (multiplicity-weighted; C holds ``unique`` states) to every env runner."""
         p = self.p_star()
-        starts = []
-        if self.mode == "guided" and unique > 0:
-            seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
-            starts = ray.put(self.c.sample(self.t.starts_batch, seed))  # the runners fetch it from the object store
+        seed = int(np.random.SeedSequence([self.run.seed, self.iteration]).generate_state(1)[0])
+        starts = self.starts(unique, seed)
+        if starts:
+            starts = ray.put(starts)  # the runners fetch it from the object store
         self.algo._pifuzz_broadcast = (starts, p)  # for on_env_runners_recreated
         guided.broadcast_starts(self.algo, starts, p)
         return p

@@ -85,26 +85,32 @@ def test_guided_run_starts_episodes_at_the_sampled_bug_states(tmp_path, pool_pat
     assert {key for key, _ in checks} <= in_c  # every start is a state of C
 
 
-def test_ordinary_starts_of_a_guided_run_are_those_of_the_standard_run_of_its_seed(tmp_path, pool_path):
-    starts = {}
-    for mode in ("guided", "standard"):
+def test_ordinary_starts_of_guided_and_control_runs_are_those_of_the_standard_run_of_their_seed(tmp_path, pool_path):
+    starts, checks = {}, {}
+    for mode in ("guided", "control", "standard"):
         run = training(tmp_path / mode, pool_path, mode, **{"train.iterations": 2})
         try:
-            prefill(run)
+            in_c = prefill(run)
             run.train()
             starts[mode] = start_checks.ordinary_starts(run.algo)
-            if mode == "guided":
-                assert start_checks.start_checks(run.algo)  # bug-state starts came between
+            checks[mode] = start_checks.start_checks(run.algo)
+            in_d = {state_key(r) for r in canonical(run.domain, run.pool.s)}
         finally:
             run.stop()
-    compared = 0
-    for guided_runner, standard_runner in zip(starts["guided"], starts["standard"]):
-        for env_index, guided_firsts in guided_runner.items():
-            standard_firsts = standard_runner[env_index]
-            n = min(len(guided_firsts), len(standard_firsts))
-            assert guided_firsts[:n] == standard_firsts[:n]  # the k-th ordinary start of a sub-env is the same
-            compared += n
-    assert compared >= 10
+    assert checks["guided"] and {key for key, _ in checks["guided"]} <= in_c  # guided: starts at states of C
+    assert checks["control"] and {key for key, _ in checks["control"]} <= in_d  # control: at s states of D ...
+    assert not {key for key, _ in checks["control"]} & in_c  # ... never at the states C holds
+    assert all(matched for _, matched in checks["control"])  # the first observation is the restored s
+    assert not checks["standard"]
+    for mode in ("guided", "control"):
+        compared = 0
+        for runner, standard_runner in zip(starts[mode], starts["standard"]):
+            for env_index, firsts in runner.items():
+                standard_firsts = standard_runner[env_index]
+                n = min(len(firsts), len(standard_firsts))
+                assert firsts[:n] == standard_firsts[:n]  # the k-th ordinary start of a sub-env is the same
+                compared += n
+        assert compared >= 10, mode
 
 
 def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path):

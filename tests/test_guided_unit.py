@@ -7,9 +7,11 @@ import types
 import numpy as np
 import pytest
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+from scipy import stats
 
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.rllib.callbacks import BUG_START, GuidedCallbacks, make_training_env, runner_stats
+from pifuzz_rllib.training import GuidedTraining, uniform_starts
 
 
 def test_an_episode_cut_by_sample_counts_its_whole_return():
@@ -147,3 +149,27 @@ def test_ordinary_starts_are_the_same_whatever_bug_state_starts_came_between(nam
     assert all(np.array_equal(g, s) for g, s in zip(guided, standard))  # (a) in order
     distinct = len({o.tobytes() for o in standard})
     assert len({o.tobytes() for o in guided}) == distinct >= 5  # (b) as diverse as at p* = 0
+
+
+def test_control_starts_are_uniform_over_d_and_follow_the_seed():
+    states = [{"i": i} for i in range(4)]
+    draws = uniform_starts(states, 40_000, seed=3)
+    counts = np.bincount([s["i"] for s in draws], minlength=4)
+    assert stats.chisquare(counts).pvalue > 1e-3  # uniform, whatever a state's multiplicity in C would be
+    assert uniform_starts(states, 50, seed=3) == draws[:50]  # the seed decides the batch
+    assert uniform_starts(states, 50, seed=4) != draws[:50]
+
+
+@pytest.mark.parametrize("mode", ["guided", "standard", "control"])
+def test_each_mode_draws_its_starts_from_its_own_source(mode):
+    c = types.SimpleNamespace(sample=lambda k, seed: [{"from": "C"}] * k)  # BugMultiset.sample: tests/test_multiset.py
+    d = [{"from": "D", "pair": 0}, {"from": "D", "pair": 1}]
+    run = types.SimpleNamespace(
+        mode=mode, c=c, pool=types.SimpleNamespace(s=d), t=types.SimpleNamespace(starts_batch=64)
+    )
+    starts = GuidedTraining.starts(run, unique=1, seed=0)
+    assert len(starts) == (0 if mode == "standard" else 64)
+    assert {s["from"] for s in starts} == {"guided": {"C"}, "standard": set(), "control": {"D"}}[mode]
+    if mode == "control":
+        assert {s["pair"] for s in starts} == {0, 1}
+    assert GuidedTraining.starts(run, unique=0, seed=0) == []  # none while C is empty, in every mode

@@ -16,7 +16,16 @@ from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.io.results import TestRecord, write_log
 from pifuzz_rllib.report import summarise
-from pifuzz_rllib.study import comparison, final_table, fix_rate, load_study, mann_whitney, regenerate, welch_ci
+from pifuzz_rllib.study import (
+    comparison,
+    final_table,
+    fix_rate,
+    load_study,
+    mann_whitney,
+    regenerate,
+    summary_table,
+    welch_ci,
+)
 
 
 def write_tests(folder, tests):
@@ -63,6 +72,7 @@ def test_welch_interval_and_u_test_against_scipys_own():
 def study(tmp_path, tests_by_run):
     """A results folder with one lunar-lander study of the given runs."""
     folder = tmp_path / "results" / "lunar-lander"
+    folder.mkdir(parents=True)
     runs = []
     for (mode, seed), tests in tests_by_run.items():
         name = f"{mode}-seed{seed}"
@@ -123,6 +133,7 @@ def test_results_md_is_regenerated_from_the_logs_and_checked_against_them(tmp_pa
         "lunar-lander/intervals-return",
         "lunar-lander/intervals-return_solved",
         "lunar-lander/runs",
+        "summary",
     ]
     assert regenerate(results) != []  # it was stale when written
     text = (results / "RESULTS.md").read_text()
@@ -155,3 +166,37 @@ def test_the_committed_results_match_their_logs(capsys):
     results = Path(__file__).resolve().parent.parent / "results"
     assert main(["results", str(results), "--check"]) == 0, capsys.readouterr().err
     assert "matches its logs" in capsys.readouterr().out
+
+
+def test_guided_is_compared_with_control_too_and_the_summary_reads_each_arm(tmp_path):
+    control = {("control", 0): [(0.2, [1], [1]), (0.5, [1, 2], [])], ("control", 1): [(0.3, [], []), (0.4, [6], [])]}
+    results = study(tmp_path, {**RUNS, **control})
+    study_, runs = load_study(results / "lunar-lander")
+    lines = final_table(runs, ["return"]).splitlines()
+    assert [line.split(" | ")[0] for line in lines[2:]] == [
+        "| guided",
+        "| standard",
+        "| control",
+        "| guided − standard",
+        "| guided − control",
+    ]
+    # guided against control: final returns 0.8, 1.0 against 0.5, 0.4; final bugs 1, 0 against 2, 1
+    assert lines[6].startswith("| guided − control | | +0.45 [") and "| -1.00 [" in lines[6]
+    [row] = summary_table([(study_, runs)]).splitlines()[2:]
+    cells = row.strip("| ").split(" | ")
+    assert cells[:3] == ["lunar-lander", "return", "2 / 2 / 2"]  # standard / guided / control (none planned)
+    assert cells[3:6] == ["0.65 ± 0.07", "0.90 ± 0.14", "0.45 ± 0.07"]  # final returns: 0.6, 0.7 / 0.8, 1.0 / 0.5, 0.4
+    assert cells[6:9] == ["2.50 ± 0.71", "0.50 ± 0.71", "1.50 ± 0.71"]  # final return bugs: 3, 2 / 1, 0 / 2, 1
+
+
+def test_a_planned_study_without_finished_runs_gets_placeholders(tmp_path):
+    results = study(tmp_path, {})
+    path = results / "lunar-lander" / "study.yaml"
+    raw = yaml.safe_load(path.read_text())
+    raw["plan"] = [{"folder": "guided-seed0", "mode": "guided", "seed": 0}]
+    path.write_text(yaml.safe_dump(raw))
+    regenerate(results)
+    text = (results / "RESULTS.md").read_text()
+    assert "| lunar-lander | return | 0 / 0 of 1 / 0 |" in text
+    assert text.count("*No run of this study has finished yet.*") == 2 + len(raw["verdicts"])  # runs, final, intervals
+    assert regenerate(results, check=True) == []

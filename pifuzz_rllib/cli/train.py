@@ -222,14 +222,19 @@ def _sweep(args: argparse.Namespace) -> None:
 
 def add_parsers(sub) -> None:
     """``train`` and ``sweep``."""
-    r = sub.add_parser("train", help="testing-guided training (Algorithm 1) or standard training with the same tests")
+    from pifuzz_rllib.io.runs import MODES
+
+    r = sub.add_parser(
+        "train", help="testing-guided training (Algorithm 1), standard training with the same tests, or the control arm"
+    )
     train_options(r, pool="pair pool D (default: train.pool, else fuzz one into OUT/pool.parquet)")
     r.add_argument("--out", required=True, help="run folder: checkpoints, logs, TensorBoard events, config")
     r.add_argument(
         "--mode",
-        choices=["guided", "standard"],
+        choices=MODES,
         default="guided",
-        help="guided: Algorithm 1; standard: p* = 0, same tests",
+        help="guided: Algorithm 1; standard: p* = 0, same tests; control: guided's p*, but episodes start at s "
+        "states of D drawn uniformly (bug or not) instead of states of C",
     )
     r.add_argument("--seed", type=int, help="seed (overrides seed)")
     r.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
@@ -244,7 +249,7 @@ def add_parsers(sub) -> None:
         required=True,
         help="sweep folder, on storage every node mounts: one run folder per trial, and Tune's state (tune/)",
     )
-    w.add_argument("--modes", nargs="+", choices=["guided", "standard"], help="default: guided standard")
+    w.add_argument("--modes", nargs="+", choices=MODES, help="default: guided standard")
     w.add_argument("--seeds", nargs="+", type=int, help="one trial per mode and seed (default: 0 1 2 3 4)")
     w.add_argument("--env-runners", type=int, help="env runners per trial (train.env_runners)")
     w.add_argument("--workers", type=int, help="oracle workers per trial (default: 1)")

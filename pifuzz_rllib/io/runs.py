@@ -28,7 +28,7 @@ from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.files import check_domain, header, read_header, read_parquet, write_parquet
 
-MODES = ("guided", "standard")
+MODES = ("guided", "standard", "control")  # control: p* as guided, starts drawn from D, not C
 TRAIN_KIND, STATE_KIND, IN_FLIGHT_KIND, POLICY_KIND, SCHEMA_VERSION = (
     "train-log",
     "run-state",
@@ -50,7 +50,7 @@ TRAIN_SCHEMA = pa.schema(
         ("returns", pa.list_(pa.float64())),  # ordinary-start returns finished in this iteration
         ("window", pa.list_(pa.float64())),  # the last k ordinary returns: p* is computed from these
         ("p_star", pa.float64()),  # broadcast after this iteration (0 in standard mode)
-        ("bug_starts", pa.int64()),  # episodes of this iteration that started at a state of C
+        ("bug_starts", pa.int64()),  # episodes of this iteration started away from a reset (C; control: D)
         ("bug_start_steps", pa.int64()),  # env steps of this iteration sampled in those episodes
         ("c_unique", pa.int64()),
         ("c_total", pa.int64()),

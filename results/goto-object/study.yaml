@@ -1,0 +1,49 @@
+domain: goto-object
+pool: pool.parquet
+pool_sha256: 2fd9558ddea2ac67436d5a366eb50c775bb2d86a6e6726011bbd920ebe055004
+pool_command: pifuzz fuzz --config goto-object --pairs 500 --seed 0 --out pool.parquet
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
+  and single test files
+verdicts:
+- return
+- return_solved
+- outcome
+intervals: 5
+plan:
+- folder: standard-seed0
+  mode: standard
+  seed: 0
+  verdict: return
+- folder: guided-seed0
+  mode: guided
+  seed: 0
+  verdict: return
+- folder: control-seed0
+  mode: control
+  seed: 0
+  verdict: return
+- folder: standard-seed1
+  mode: standard
+  seed: 1
+  verdict: return
+- folder: guided-seed1
+  mode: guided
+  seed: 1
+  verdict: return
+- folder: control-seed1
+  mode: control
+  seed: 1
+  verdict: return
+- folder: standard-seed2
+  mode: standard
+  seed: 2
+  verdict: return
+- folder: guided-seed2
+  mode: guided
+  seed: 2
+  verdict: return
+- folder: control-seed2
+  mode: control
+  seed: 2
+  verdict: return
+runs: []

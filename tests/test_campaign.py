@@ -1,0 +1,186 @@
+"""``pifuzz study run``: a tiny study of two short runs, run through, and run again after a SIGKILL of the runner."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+import yaml
+
+from pifuzz_rllib.campaign import status
+from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.io.pool import write_pool
+from pifuzz_rllib.io.results import read_log
+from pifuzz_rllib.io.runs import read_train_log
+
+TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iterations, a test every 2
+    "base": "dynamic-obstacles",
+    "fuzz": {"pairs": 20},
+    "oracle": {"runs": 2, "reset_episodes": 2, "workers": 1},
+    "train": {
+        "iterations": 4,
+        "test_frequency": 0.5,
+        "checkpoint_every": 2,
+        "alpha": 1.0,
+        "envs_per_env_runner": 2,
+        "hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
+    },
+}
+TIMING = {"seconds", "test_wait_seconds"}  # wall times: the only columns two equal runs may differ in
+
+
+@pytest.fixture(scope="module")
+def tiny_pool(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("tiny")
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    config = load_config(folder / "tiny.yaml")
+    write_pool(folder / "pool.parquet", fuzz(config.domain.build(), config.fuzz, seed=0))
+    return folder
+
+
+def make_study(root: Path, tiny: Path) -> Path:
+    """results-like folder ``root`` with one study of two planned runs (standard and guided, seed 0)."""
+    folder = root / "dynamic-obstacles"
+    folder.mkdir(parents=True)
+    pool = (tiny / "pool.parquet").read_bytes()
+    (folder / "pool.parquet").write_bytes(pool)
+    study = {
+        "domain": "dynamic-obstacles",
+        "pool": "pool.parquet",
+        "pool_sha256": hashlib.sha256(pool).hexdigest(),
+        "pool_command": "a test fixture",
+        "machine": "test",
+        "verdicts": ["return", "return_solved", "outcome"],
+        "plan": [
+            {"folder": f"{mode}-seed0", "mode": mode, "seed": 0, "config": str(tiny / "tiny.yaml")}
+            for mode in ("standard", "guided")
+        ],
+    }
+    (folder / "study.yaml").write_text(yaml.safe_dump(study, sort_keys=False))
+    return folder / "study.yaml"
+
+
+def runner(study: Path, work: Path, *more: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "pifuzz_rllib.cli", "study", "run", str(study), "--work", str(work), *more]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def rows(folder: Path) -> list[dict]:
+    domain = load_config(folder / "config.yaml").domain.build()
+    return [
+        {k: v for k, v in r.items() if k not in TIMING} for r in read_train_log(folder / "train-log.parquet", domain)
+    ]
+
+
+def logged_tests(folder: Path) -> list[dict]:
+    """The test log's records, wall time aside."""
+    domain = load_config(folder / "config.yaml").domain.build()
+    return [{**dataclasses.asdict(r), "wall_time": 0} for r in read_log(folder / "test-log.parquet", domain)]
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def cut_study(tmp_path_factory, tiny_pool):
+    """The tiny study, one run at a time, SIGKILLed once the second run has its first checkpoint, then started
+    again: (study file, work folder, what the status and files were at the kill, the restart's output)."""
+    root = tmp_path_factory.mktemp("cut")
+    study, work = make_study(root / "results", tiny_pool), root / "work"
+    cut = runner(study, work)
+    first_ckpt = work / "guided-seed0" / "checkpoints" / "iteration_000002"
+    wait_for(lambda: first_ckpt.is_dir() or cut.poll() is not None, 900, "the second run's first checkpoint")
+    children = psutil.Process(cut.pid).children(recursive=True)
+    os.kill(cut.pid, signal.SIGKILL)
+    cut.communicate()
+    psutil.wait_procs(children, timeout=60)
+    at_kill = {
+        "alive": [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE],
+        "status": status(study, work),
+        "runs": [r["folder"] for r in yaml.safe_load(study.read_text())["runs"]],
+        "recorded": {p.name: p.read_bytes() for p in (study.parent / "standard-seed0").iterdir()},
+        "guided rows": rows(work / "guided-seed0"),
+        "status code": main(["study", "status", str(study), "--work", str(work)]),
+    }
+    again = runner(study, work)
+    out, _ = again.communicate(timeout=900)
+    assert again.returncode == 0, out
+    return study, work, at_kill, out
+
+
+def test_a_study_killed_mid_run_resumes_and_records_only_finished_runs(cut_study):
+    study, work, at_kill, out = cut_study
+    assert not at_kill["alive"]  # the runs and their Ray died with the runner
+    standard, guided = at_kill["status"]
+    assert standard.status == "done" and at_kill["runs"] == ["standard-seed0"]  # recorded before the kill
+    assert guided.status == "partial" and guided.checkpoint is not None  # partial: never recorded as finished
+    assert at_kill["status code"] == 0
+
+    assert "standard-seed0: started" not in out and "guided-seed0: resumed from iteration_00000" in out
+    assert [s.status for s in status(study, work)] == ["done", "done"]
+    entries = {r["folder"]: r for r in yaml.safe_load(study.read_text())["runs"]}
+    assert entries["standard-seed0"]["segments"] == 1 and entries["guided-seed0"]["segments"] == 2
+    for r in entries.values():
+        assert r["wall_seconds"] > 0 and len(r["load"]) == 2 and r["commit"] and "--mode" in r["command"]
+        names = sorted(p.name for p in (study.parent / r["folder"]).iterdir())
+        assert names == ["config.yaml", "test-log.parquet", "train-log.parquet"]
+    recorded = {p.name: p.read_bytes() for p in (study.parent / "standard-seed0").iterdir()}
+    assert recorded == at_kill["recorded"]  # a finished run is never run again
+    kept = int(guided.checkpoint.removeprefix("iteration_"))
+    resumed = rows(study.parent / "guided-seed0")
+    assert kept >= 2 and resumed[:kept] == at_kill["guided rows"][:kept]  # lost at most what followed the checkpoint
+    assert [r["iteration"] for r in resumed] == [1, 2, 3, 4]
+    assert "<!-- generated: dynamic-obstacles/final -->" in (study.parent.parent / "RESULTS.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_killed_and_resumed_study_matches_an_uninterrupted_one(tmp_path, tiny_pool, cut_study):
+    study, work, at_kill, _ = cut_study
+    whole = make_study(tmp_path / "whole", tiny_pool)
+    done = runner(whole, tmp_path / "work-whole", "--parallel", "2")
+    out, _ = done.communicate(timeout=900)
+    assert done.returncode == 0, out
+    # A run finished before the kill is the uninterrupted one, row for row.
+    assert rows(study.parent / "standard-seed0") == rows(whole.parent / "standard-seed0")
+    assert logged_tests(study.parent / "standard-seed0") == logged_tests(whole.parent / "standard-seed0")
+    # The resumed run kept every row up to its checkpoint and the test then in flight (resubmitted with the same
+    # weights and seeds); after it, RLlib's checkpoint holds no episodes in progress, so its later rows are a
+    # resumed run's, not the uninterrupted run's (see pifuzz_rllib.campaign).
+    kept = int(at_kill["status"][1].checkpoint.removeprefix("iteration_"))
+    assert rows(study.parent / "guided-seed0")[:kept] == rows(whole.parent / "guided-seed0")[:kept]
+    ours = [t for t in logged_tests(study.parent / "guided-seed0") if t["iteration"] <= kept]
+    theirs = [t for t in logged_tests(whole.parent / "guided-seed0") if t["iteration"] <= kept]
+    assert ours and ours == theirs
+
+
+def test_a_study_whose_pool_changed_is_refused_in_one_line(tmp_path, tiny_pool, capsys):
+    study = make_study(tmp_path / "r", tiny_pool)
+    (study.parent / "pool.parquet").write_bytes(b"not the pool")
+    before = study.read_text()
+    assert main(["study", "run", str(study), "--work", str(tmp_path / "w")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "SHA-256" in err and "is not the study's" in err
+    assert study.read_text() == before
+
+
+def test_a_plan_with_a_folder_twice_is_refused(tmp_path, tiny_pool, capsys):
+    study = make_study(tmp_path / "r", tiny_pool)
+    raw = yaml.safe_load(study.read_text())
+    raw["plan"].append(dict(raw["plan"][0]))
+    study.write_text(yaml.safe_dump(raw))
+    assert main(["study", "status", str(study)]) == EXIT_BAD_INPUT
+    assert "appear more than once" in capsys.readouterr().err
