@@ -48,6 +48,8 @@ class RunSummary:
     bugs: tuple[int, ...]  # bug count of each tested policy, under ``verdict``
     verdict: str  # the verdict ``bugs`` counts under (the run's own ``oracle.verdict`` unless re-read)
     bug_ids: tuple[dict[str, tuple[int, ...]], ...]  # per test: the bug pair ids under every verdict
+    successes: tuple[float, ...] = ()  # per test: the share of its reset episodes that succeeded
+    p_star_mean: float = math.nan  # p* broadcast, averaged over the run's iterations
 
     def under(self, verdict: str) -> RunSummary:
         """The same run with its bug counts read under ``verdict`` (every test records all of them)."""
@@ -97,6 +99,8 @@ def summarise(folder: Path) -> RunSummary:
         bugs=tuple(t.bugs for t in tests),
         verdict=run.oracle.verdict,
         bug_ids=tuple({v: tuple(ids) for v, ids in t.bug_pair_ids_by_verdict.items()} for t in tests),
+        successes=tuple(t.reset_success for t in tests),
+        p_star_mean=float(np.mean([r["p_star"] for r in rows])),
     )
 
 

@@ -20,6 +20,7 @@ difference of the means with Welch's 95% confidence interval, and the two-sided 
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -283,19 +284,44 @@ def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
 # -- figures -----------------------------------------------------------------------------
 
 
-def plot_intervals(study: Study, runs: list[RunSummary], verdict: str, path: Path) -> None:
-    """Fig. 1 (box plots of the bug counts per expected-reward interval, with every policy as a point) above
-    Fig. 2 (policies per interval), guided and standard side by side."""
+def intervals_data(study: Study, runs: list[RunSummary], verdict: str) -> dict:
+    """What Fig. 1 and Fig. 2 under ``verdict`` are drawn from: the interval edges, and per mode its runs and the
+    bug counts of its policies in each interval."""
     read = [r.under(verdict) for r in runs]
     edges = reward_edges((x for r in read for x in r.rewards), study.intervals, study.reward_range)
-    groups = by_mode(read)
+    return {
+        "edges": [float(e) for e in edges],
+        "modes": {m: {"runs": len(g), "bugs": interval_bugs(g, edges)} for m, g in by_mode(read).items()},
+    }
+
+
+def fix_rate_data(study: Study, runs: list[RunSummary]) -> dict:
+    """What the fix-rate figure is drawn from: per mode and verdict, each run's fix rate (runs without one left
+    out)."""
+    return {
+        m: {v: [x for x in (fix_rate(r, v) for r in g) if math.isfinite(x)] for v in study.verdicts}
+        for m, g in by_mode(runs).items()
+    }
+
+
+def figures(study: Study, runs: list[RunSummary]) -> dict[str, dict]:
+    """The data of each figure of one domain, by the figure's file name without its suffix."""
+    out = {f"{study.domain}-{v}": intervals_data(study, runs, v) for v in study.verdicts}
+    out[f"{study.domain}-fix-rate"] = fix_rate_data(study, runs)
+    return out
+
+
+def plot_intervals(domain: str, verdict: str, data: dict, path: Path) -> None:
+    """Fig. 1 (box plots of the bug counts per expected-reward interval, with every policy as a point) above
+    Fig. 2 (policies per interval), the modes side by side (``intervals_data``)."""
+    edges, modes = np.asarray(data["edges"]), data["modes"]
     fig = Figure(figsize=(8, 6.5))
     bugs_ax, count_ax = fig.subplots(2, 1, sharex=True)
-    width = 0.8 / len(groups)
+    width = 0.8 / len(modes)
     rng = np.random.default_rng(0)  # jitter of the points only
-    for k, (mode, group) in enumerate(groups.items()):
-        cells = interval_bugs(group, edges)
-        x = np.arange(len(cells)) + (k - (len(groups) - 1) / 2) * width
+    for k, (mode, m) in enumerate(modes.items()):
+        cells = m["bugs"]
+        x = np.arange(len(cells)) + (k - (len(modes) - 1) / 2) * width
         color = f"C{k}"
         filled = [j for j, c in enumerate(cells) if c]
         bugs_ax.boxplot(
@@ -315,10 +341,10 @@ def plot_intervals(study: Study, runs: list[RunSummary], verdict: str, path: Pat
                 s=9,
                 color=color,
                 alpha=0.6,
-                label=f"{mode} ({len(group)} runs)" if j == filled[0] else None,
+                label=f"{mode} ({m['runs']} runs)" if j == filled[0] else None,
             )
         count_ax.bar(x, [len(c) for c in cells], width, color=color, label=mode)
-    bugs_ax.set(ylabel=f"bugs per policy ({verdict})", title=f"{study.domain}: bugs per expected-reward interval")
+    bugs_ax.set(ylabel=f"bugs per policy ({verdict})", title=f"{domain}: bugs per expected-reward interval")
     bugs_ax.legend()
     count_ax.set(ylabel="policies", xlabel="expected reward of the policy (greedy, from resets)")
     count_ax.set_xticks(np.arange(len(edges) - 1), interval_labels(edges), rotation=30, ha="right")
@@ -326,20 +352,19 @@ def plot_intervals(study: Study, runs: list[RunSummary], verdict: str, path: Pat
     save(fig, path)
 
 
-def plot_fix_rates(study: Study, runs: list[RunSummary], path: Path) -> None:
-    """Per verdict and mode, each run's fix rate (points) and their mean (bar)."""
-    groups = by_mode(runs)
-    fig = Figure(figsize=(2.5 + 2 * len(study.verdicts), 4))
+def plot_fix_rates(domain: str, verdicts: list[str], data: dict, path: Path) -> None:
+    """Per verdict and mode, each run's fix rate (points) and their mean (bar) (``fix_rate_data``)."""
+    fig = Figure(figsize=(2.5 + 2 * len(verdicts), 4))
     ax = fig.subplots()
-    width = 0.8 / len(groups)
-    for k, (mode, group) in enumerate(groups.items()):
-        for i, v in enumerate(study.verdicts):
-            rates = [x for x in (fix_rate(r, v) for r in group) if math.isfinite(x)]
-            x = i + (k - (len(groups) - 1) / 2) * width
+    width = 0.8 / len(data)
+    for k, (mode, by_verdict) in enumerate(data.items()):
+        for i, v in enumerate(verdicts):
+            rates = by_verdict[v]
+            x = i + (k - (len(data) - 1) / 2) * width
             ax.bar(x, np.mean(rates) if rates else 0, width, color=f"C{k}", alpha=0.5, label=mode if i == 0 else None)
             ax.scatter([x] * len(rates), rates, color=f"C{k}", s=12)
-    ax.set_xticks(range(len(study.verdicts)), study.verdicts)
-    ax.set(ylim=(0, 1.05), ylabel="fix rate", title=f"{study.domain}: bug states the final policy no longer fails")
+    ax.set_xticks(range(len(verdicts)), verdicts)
+    ax.set(ylim=(0, 1.05), ylabel="fix rate", title=f"{domain}: bug states the final policy no longer fails")
     ax.legend()
     fig.tight_layout()
     save(fig, path)
@@ -351,7 +376,49 @@ def save(fig: Figure, path: Path) -> None:
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})  # no version stamp: stable bytes
 
 
+def draw(study: Study, name: str, data: dict, folder: Path) -> None:
+    """The figure ``name`` of ``study`` from its data, as ``folder/name.png``."""
+    if name.endswith("-fix-rate"):
+        plot_fix_rates(study.domain, study.verdicts, data, folder / f"{name}.png")
+    else:
+        plot_intervals(study.domain, name.removeprefix(f"{study.domain}-"), data, folder / f"{name}.png")
+
+
+# -- values stated in the prose ------------------------------------------------------------
+
+
+def span(values: list[float], fmt: str = ".2f") -> str:
+    """One value, or the lowest and highest of several (``140.0-156.7``); ``-`` for none."""
+    values = [v for v in values if math.isfinite(v)]
+    if not values:
+        return "-"
+    low, high = min(values), max(values)
+    return f"{low:{fmt}}" if low == high else f"{low:{fmt}}-{high:{fmt}}"
+
+
+def facts(study: Study, runs: list[RunSummary]) -> dict[str, str]:
+    """The numbers RESULTS.md's prose may state, by name (``<!-- value: NAME -->...<!-- /value -->``), per mode:
+    runs, final return (mean ± SD), final reset success (share of the last test's reset episodes), the final
+    ordinary return, C's distinct / total states, the episodes and share of env steps started away from resets,
+    the mean p*, and the policies tested."""
+    out = {}
+    for mode, group in by_mode(runs).items():
+        k = f"{study.domain}/{mode}"
+        out[f"{k}/runs"] = str(len(group))
+        out[f"{k}/final-return"] = mean_sd([r.rewards[-1] for r in group if r.rewards])
+        out[f"{k}/final-success"] = span([100 * r.successes[-1] for r in group if r.successes], ".0f") + "%"
+        out[f"{k}/ordinary-return"] = span([r.ordinary_return for r in group], ".1f")
+        out[f"{k}/c"] = " / ".join(span([float(getattr(r, f)) for r in group], ".0f") for f in ("c_unique", "c_total"))
+        out[f"{k}/start-episodes"] = span([float(r.bug_starts) for r in group], ".0f")
+        out[f"{k}/start-share"] = span([100 * r.bug_start_steps / r.env_steps for r in group if r.env_steps], ".1f")
+        out[f"{k}/p-star"] = span([r.p_star_mean for r in group], ".2f")
+        out[f"{k}/policies"] = str(sum(len(r.rewards) for r in group))
+    return out
+
+
 # -- regenerate or check -----------------------------------------------------------------
+
+VALUE = re.compile(r"<!-- value: (?P<name>[\w./-]+) -->(?P<body>.*?)<!-- /value -->")
 
 
 def studies(results: Path) -> list[Path]:
@@ -361,32 +428,61 @@ def studies(results: Path) -> list[Path]:
     return found
 
 
+def twice(names: list[str]) -> list[str]:
+    return sorted({n for n in names if names.count(n) > 1})
+
+
 def regenerate(results: Path, check: bool = False) -> list[str]:
-    """Recompute every generated block of ``results/RESULTS.md`` (and, unless ``check``, write the blocks and
-    the figures); returns the names of the blocks whose committed text differs from the logs."""
+    """Recompute every generated block, every value stated in the prose and every figure's data of
+    ``results/RESULTS.md`` (and, unless ``check``, write them and draw the figures); returns what differs from
+    the logs: blocks, values (``value NAME``) and figure data (``figures/NAME.json``), and names that are used
+    twice or are not generated."""
     doc = results / "RESULTS.md"
     text = doc.read_text() if doc.exists() else ""
-    fresh: dict[str, str] = {}
     found = [load_study(folder) for folder in studies(results)]
-    fresh["summary"] = summary_table(found)
+    fresh: dict[str, str] = {"summary": summary_table(found)}
+    values: dict[str, str] = {}
+    drawn: dict[str, tuple[Study, dict]] = {}
     for study, runs in found:
         fresh |= blocks(study, runs)
-        if not check and runs:
-            for v in study.verdicts:
-                plot_intervals(study, runs, v, results / "figures" / f"{study.domain}-{v}.png")
-            plot_fix_rates(study, runs, results / "figures" / f"{study.domain}-fix-rate.png")
+        values |= facts(study, runs)
+        if runs:
+            drawn |= {name: (study, data) for name, data in figures(study, runs).items()}
+    blocks_in = [m["name"] for m in BLOCK.finditer(text)]
+    values_in = [m["name"] for m in VALUE.finditer(text)]
     committed = {m["name"]: m["body"] for m in BLOCK.finditer(text)}
     stale = sorted(n for n in fresh if committed.get(n, "").strip() != fresh[n].strip())
-    unknown = sorted(set(committed) - set(fresh))
+    stale += [f"value {m['name']}" for m in VALUE.finditer(text) if values.get(m["name"], m["body"]) != m["body"]]
+    stale += [f"figures/{n}.json" for n, (_, data) in drawn.items() if read_data(results, n) != canonical_json(data)]
+    problems = [f"{n} (no such block is generated)" for n in sorted(set(committed) - set(fresh))]
+    problems += [f"value {n} (no such value is generated)" for n in sorted(set(values_in) - set(values))]
+    problems += [f"{n} (used twice)" for n in twice(blocks_in)]
     if not check:
 
         def put(m: re.Match) -> str:
             name = m["name"]
             return f"<!-- generated: {name} -->\n{fresh[name]}\n<!-- end -->" if name in fresh else m[0]
 
-        text = BLOCK.sub(put, text)
+        def put_value(m: re.Match) -> str:
+            name = m["name"]
+            return f"<!-- value: {name} -->{values[name]}<!-- /value -->" if name in values else m[0]
+
+        text = VALUE.sub(put_value, BLOCK.sub(put, text))
         missing = [n for n in fresh if n not in committed]
         if missing:
             text += "".join(f"\n<!-- generated: {n} -->\n{fresh[n]}\n<!-- end -->\n" for n in missing)
         write_text(doc, text)
-    return stale + [f"{n} (no such block is generated)" for n in unknown]
+        (results / "figures").mkdir(exist_ok=True)
+        for name, (study, data) in drawn.items():
+            write_text(results / "figures" / f"{name}.json", canonical_json(data))
+            draw(study, name, data, results / "figures")
+    return stale + problems
+
+
+def canonical_json(data: dict) -> str:
+    return json.dumps(data, indent=1, sort_keys=True) + "\n"
+
+
+def read_data(results: Path, name: str) -> str | None:
+    path = results / "figures" / f"{name}.json"
+    return path.read_text() if path.exists() else None

@@ -134,14 +134,17 @@ def test_results_md_is_regenerated_from_the_logs_and_checked_against_them(tmp_pa
         "lunar-lander/intervals-return_solved",
         "lunar-lander/runs",
         "summary",
+        "figures/lunar-lander-return.json",  # the data of each figure, not yet written
+        "figures/lunar-lander-return_solved.json",
+        "figures/lunar-lander-fix-rate.json",
     ]
     assert regenerate(results) != []  # it was stale when written
     text = (results / "RESULTS.md").read_text()
     assert text.startswith("# Results\n\nProse stays.\n") and "| guided | 2 | 0.90 ± 0.14 |" in text
     assert {p.name for p in (results / "figures").iterdir()} == {
-        "lunar-lander-return.png",
-        "lunar-lander-return_solved.png",
-        "lunar-lander-fix-rate.png",
+        f"lunar-lander-{name}.{suffix}"
+        for name in ("return", "return_solved", "fix-rate")
+        for suffix in ("png", "json")
     }
     assert regenerate(results, check=True) == []
     assert main(["results", str(results), "--check"]) == 0
@@ -200,3 +203,42 @@ def test_a_planned_study_without_finished_runs_gets_placeholders(tmp_path):
     assert "| lunar-lander | return | 0 / 0 of 1 / 0 |" in text
     assert text.count("*No run of this study has finished yet.*") == 2 + len(raw["verdicts"])  # runs, final, intervals
     assert regenerate(results, check=True) == []
+
+
+def test_every_value_in_the_prose_and_every_figure_s_data_is_held_to_the_logs(tmp_path, capsys):
+    results = study(tmp_path, RUNS)
+    (results / "RESULTS.md").write_text(
+        "Guided reached <!-- value: lunar-lander/guided/final-return --><!-- /value --> over "
+        "<!-- value: lunar-lander/guided/runs --><!-- /value --> seeds.\n"
+    )
+    regenerate(results)
+    text = (results / "RESULTS.md").read_text()
+    assert "Guided reached <!-- value: lunar-lander/guided/final-return -->0.90 ± 0.14<!-- /value --> over" in text
+    assert "<!-- value: lunar-lander/guided/runs -->2<!-- /value -->" in text
+    assert regenerate(results, check=True) == []
+
+    def stale_after(edit) -> list[str]:
+        before = {p: p.read_bytes() for p in [results / "RESULTS.md", *(results / "figures").glob("*.json")]}
+        edit()
+        try:
+            return regenerate(results, check=True)
+        finally:
+            for p, data in before.items():
+                p.write_bytes(data)
+
+    doc = results / "RESULTS.md"
+    value = "<!-- value: lunar-lander/guided/final-return -->0.90 ± 0.14<!-- /value -->"
+    assert stale_after(lambda: doc.write_text(text.replace(value, value.replace("0.90", "0.95")))) == [
+        "value lunar-lander/guided/final-return"
+    ]
+    assert stale_after(lambda: doc.write_text(text + "<!-- value: lunar-lander/guided/luck --><!-- /value -->\n")) == [
+        "value lunar-lander/guided/luck (no such value is generated)"
+    ]
+    block = text[text.index("<!-- generated: lunar-lander/final -->") :]
+    block = block[: block.index("<!-- end -->") + len("<!-- end -->")]
+    assert stale_after(lambda: doc.write_text(text + "\n" + block + "\n")) == ["lunar-lander/final (used twice)"]
+    data = results / "figures" / "lunar-lander-return.json"
+    assert stale_after(lambda: data.write_text(data.read_text().replace("2", "3", 1))) == [
+        "figures/lunar-lander-return.json"
+    ]
+    assert stale_after(lambda: data.unlink()) == ["figures/lunar-lander-return.json"]
