@@ -5,8 +5,9 @@ verdict, config) and records the finished ones (``runs``). The runner starts eve
 finished as a ``pifuzz train`` process of its own, ``--parallel`` at a time, in ``WORK/<folder>/``; a run with a
 checkpoint there is resumed from its newest one (``--resume``). When a run finishes it
 
-1. copies the run's ``config.yaml``, ``train-log.parquet`` and ``test-log.parquet`` into the study folder (a
-   temporary folder renamed into place),
+1. copies the run's ``config.yaml``, ``train-log.parquet``, ``test-log.parquet`` and its final policy
+   (``policy.parquet`` of the last checkpoint, typed rows: ``pifuzz score STUDY_DIR/FOLDER`` scores it) into the
+   study folder (a temporary folder renamed into place),
 2. appends the run to the study file's ``runs`` (written atomically): command, commits, date, wall time and the
    machine's 1-minute load average while it ran (from ``WORK/.ledger/<folder>.yaml``, updated as it runs),
 3. regenerates the tables and figures of the results folder (``study.regenerate``), and with ``commit`` commits
@@ -44,7 +45,15 @@ import yaml
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.atomic import write_text
-from pifuzz_rllib.io.runs import CONFIG, TEST_LOG, TRAIN_LOG, file_digest, latest_checkpoint, read_train_log
+from pifuzz_rllib.io.runs import (
+    CONFIG,
+    POLICY_IN_CHECKPOINT,
+    TEST_LOG,
+    TRAIN_LOG,
+    file_digest,
+    latest_checkpoint,
+    read_train_log,
+)
 from pifuzz_rllib.study import PlannedRun, Study, read_study, regenerate
 
 COPIED = (CONFIG, TRAIN_LOG, TEST_LOG)
@@ -317,6 +326,7 @@ class StudyRunner:
         tmp.mkdir()
         for name in COPIED:
             shutil.copy2(out / name, tmp / name)
+        shutil.copy2(latest_checkpoint(out) / POLICY_IN_CHECKPOINT, tmp / POLICY_IN_CHECKPOINT)  # the final policy
         if target.exists():
             shutil.rmtree(target)
         os.replace(tmp, target)

@@ -137,7 +137,7 @@ def test_a_study_killed_mid_run_resumes_and_records_only_finished_runs(cut_study
     for r in entries.values():
         assert r["wall_seconds"] > 0 and len(r["load"]) == 2 and r["commit"] and "--mode" in r["command"]
         names = sorted(p.name for p in (study.parent / r["folder"]).iterdir())
-        assert names == ["config.yaml", "test-log.parquet", "train-log.parquet"]
+        assert names == ["config.yaml", "policy.parquet", "test-log.parquet", "train-log.parquet"]
     recorded = {p.name: p.read_bytes() for p in (study.parent / "standard-seed0").iterdir()}
     assert recorded == at_kill["recorded"]  # a finished run is never run again
     kept = int(guided.checkpoint.removeprefix("iteration_"))
@@ -145,6 +145,7 @@ def test_a_study_killed_mid_run_resumes_and_records_only_finished_runs(cut_study
     assert kept >= 2 and resumed[:kept] == at_kill["guided rows"][:kept]  # lost at most what followed the checkpoint
     assert [r["iteration"] for r in resumed] == [1, 2, 3, 4]
     assert "<!-- generated: dynamic-obstacles/final -->" in (study.parent.parent / "RESULTS.md").read_text()
+    assert main(["score", str(study.parent / "guided-seed0"), "--episodes", "2"]) == 0  # the final policy, typed
 
 
 @pytest.mark.slow
