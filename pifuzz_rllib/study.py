@@ -400,8 +400,11 @@ def facts(study: Study, runs: list[RunSummary]) -> dict[str, str]:
     """The numbers RESULTS.md's prose may state, by name (``<!-- value: NAME -->...<!-- /value -->``), per mode:
     runs, final return (mean ± SD), final reset success (share of the last test's reset episodes), the final
     ordinary return, C's distinct / total states, the episodes and share of env steps started away from resets,
-    the mean p*, and the policies tested."""
-    out = {}
+    the mean p*, and the policies tested; per domain, the tests, and those in which the `return` and
+    `return_solved` verdicts found different bug states."""
+    tests = [t for r in runs for t in r.bug_ids]
+    differ = sum(set(t["return"]) != set(t["return_solved"]) for t in tests)
+    out = {f"{study.domain}/tests": str(len(tests)), f"{study.domain}/return-differs-from-return_solved": str(differ)}
     for mode, group in by_mode(runs).items():
         k = f"{study.domain}/{mode}"
         out[f"{k}/runs"] = str(len(group))
