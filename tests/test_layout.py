@@ -22,21 +22,30 @@ def module_name(path: Path) -> str:
 
 
 def imports(path: Path) -> list[tuple[str, bool]]:
-    """(imported pifuzz_rllib module, imported inside a function?) for every import in ``path``."""
-    tree = ast.parse(path.read_text())
+    """(imported module or name, imported inside a function?) for every import in ``path``, of any form:
+    ``import a.b``, ``from a.b import c`` (both ``a.b`` and ``a.b.c``), relative ``from . import c`` and
+    ``from .m import c`` (made absolute), at module level or inside a function."""
+    return imports_in(path.read_text(), module_name(path), path.name == "__init__.py")
+
+
+def imports_in(source: str, module: str, is_package: bool = False) -> list[tuple[str, bool]]:
+    """``imports`` of ``source``, the text of ``module`` (a package's ``__init__`` if ``is_package``)."""
+    package = module.split(".") if is_package else module.split(".")[:-1]
     found = []
 
     def visit(node, in_function: bool) -> None:
         for child in ast.iter_child_nodes(node):
             inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
-            if isinstance(child, ast.ImportFrom) and child.module and child.module.startswith("pifuzz_rllib"):
-                names = [f"{child.module}.{a.name}" for a in child.names]
-                found.extend((n, in_function) for n in [child.module, *names])
+            if isinstance(child, ast.ImportFrom):
+                base = package[: len(package) - child.level + 1] if child.level else []
+                source_module = ".".join(base + ([child.module] if child.module else []))
+                names = [f"{source_module}.{a.name}" for a in child.names]
+                found.extend((n, in_function) for n in [source_module, *names])
             elif isinstance(child, ast.Import):
                 found.extend((a.name, in_function) for a in child.names)
             visit(child, inner)
 
-    visit(tree, False)
+    visit(ast.parse(source), False)
     return found
 
 
@@ -56,6 +65,31 @@ def edges() -> dict[str, set[str]]:
             if name in MODULES and name != module_name(p) and not in_function:
                 graph[module_name(p)].add(name)
     return graph
+
+
+@pytest.mark.parametrize(
+    "source, seen",
+    [
+        ("from ray.rllib.utils.framework import try_import_torch", "ray.rllib.utils.framework"),
+        ("import ray.rllib", "ray.rllib"),
+        ("import ray.rllib as rl", "ray.rllib"),
+        ("from ray import rllib", "ray.rllib"),
+        ("from . import multiset", "pifuzz_rllib.core.multiset"),
+        ("from .multiset import canonical", "pifuzz_rllib.core.multiset"),
+        ("from ..io import pool", "pifuzz_rllib.io.pool"),
+        ("from .domains.base import Domain", "pifuzz_rllib.core.domains.base"),
+    ],
+)
+@pytest.mark.parametrize("in_function", [False, True])
+def test_every_import_form_is_seen_with_its_place(source, seen, in_function):
+    text = f"def f():\n    {source}\n" if in_function else f"{source}\n"
+    assert (seen, in_function) in imports_in(text, "pifuzz_rllib.core.pstar")
+
+
+def test_relative_imports_in_a_package_init_start_from_the_package_itself():
+    assert ("pifuzz_rllib.core.domains.base", False) in imports_in(
+        "from .base import Domain", "pifuzz_rllib.core.domains", True
+    )
 
 
 def test_the_package_has_no_import_cycle():
@@ -89,7 +123,7 @@ def test_imports_point_down_the_layers():
 def test_the_core_needs_neither_ray_nor_rllib():
     for p in (PACKAGE / "core").rglob("*.py"):
         for name, _ in imports(p):
-            assert not name.startswith("ray"), f"{module_name(p)} imports {name}"
+            assert name.split(".")[0] != "ray", f"{module_name(p)} imports {name}"
 
 
 def test_only_the_cli_imports_inside_functions():
