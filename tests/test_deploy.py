@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 import shlex
+from fnmatch import fnmatch
 from pathlib import Path
 
 import pytest
@@ -110,8 +111,27 @@ def test_the_image_is_rays_own_for_the_pinned_version_with_the_project_where_the
     [workdir] = re.findall(r"^WORKDIR (\S+)", text, re.M)
     assert re.search(r"^COPY .* \.\s*$", text, re.M) and re.search(r"^RUN pip install .*-e \.\s*$", text, re.M)
     args, _ = entrypoint
-    assert not Path(args.config).is_absolute() and Path(workdir, args.config).relative_to(workdir)
-    assert ".venv" in Path(".dockerignore").read_text().split()
+    # The entrypoint runs in WORKDIR, where COPY put the checkout: its config must be a file of the checkout
+    # (relative, not climbing out with "..") that .dockerignore does not leave out of the image.
+    config, ignored = Path(args.config), Path(".dockerignore").read_text().split()
+    assert not config.is_absolute() and ".." not in config.parts and config.is_file(), (
+        f"{args.config} is no file of the checkout, so not {workdir}/{args.config} in the image"
+    )
+    assert not dockerignored(config, ignored), f"{args.config} is left out of the image by .dockerignore"
+    assert ".venv" in ignored
+
+
+def dockerignored(path: Path, patterns: list[str]) -> bool:
+    """Whether a .dockerignore with ``patterns`` (no ``!`` exceptions) leaves ``path`` (relative to the build
+    context) out: a pattern matching the path or a folder on it, ``**/`` matching any depth."""
+    assert not any(p.startswith("!") for p in patterns), "exceptions are not handled here"
+    prefixes = [Path(*path.parts[: k + 1]).as_posix() for k in range(len(path.parts))]
+    return any(
+        fnmatch(prefix, pattern) or fnmatch(prefix, pattern.removeprefix("**/"))
+        for prefix in prefixes
+        for pattern in patterns
+        if not pattern.startswith("#")
+    )
 
 
 def test_the_scripts_use_token_auth_and_stop_only_their_own_head():
