@@ -113,12 +113,18 @@ def test_the_image_is_rays_own_for_the_pinned_version_with_the_project_where_the
     args, _ = entrypoint
     # The entrypoint runs in WORKDIR, where COPY put the checkout: its config must be a file of the checkout
     # (relative, not climbing out with "..") that .dockerignore does not leave out of the image.
-    config, ignored = Path(args.config), Path(".dockerignore").read_text().split()
+    config, ignored = Path(args.config), dockerignore_patterns(Path(".dockerignore"))
     assert not config.is_absolute() and ".." not in config.parts and config.is_file(), (
         f"{args.config} is no file of the checkout, so not {workdir}/{args.config} in the image"
     )
     assert not dockerignored(config, ignored), f"{args.config} is left out of the image by .dockerignore"
     assert ".venv" in ignored
+
+
+def dockerignore_patterns(path: Path) -> list[str]:
+    """The patterns of a .dockerignore file (no blank lines, no comments)."""
+    lines = (line.strip() for line in path.read_text().splitlines())
+    return [line for line in lines if line and not line.startswith("#")]
 
 
 def dockerignored(path: Path, patterns: list[str]) -> bool:
@@ -130,7 +136,6 @@ def dockerignored(path: Path, patterns: list[str]) -> bool:
         fnmatch(prefix, pattern) or fnmatch(prefix, pattern.removeprefix("**/"))
         for prefix in prefixes
         for pattern in patterns
-        if not pattern.startswith("#")
     )
 
 
