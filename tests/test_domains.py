@@ -150,17 +150,27 @@ def test_relax_is_pure_and_seeded(name):
     assert not pa.array([r1], type=d.state_type).equals(before)
 
 
+# Domains whose steps draw from the RNG after a restore (docs/method.md, "Domains"): the balls' moves, the
+# engines' dispersion, the vehicles spawned each step. The others draw only at reset (the layout, the terrain,
+# the traffic's placement and IDM/MOBIL parameters) and are deterministic after a restore.
+RANDOM_AFTER_RESTORE = {"dynamic-obstacles", "lunar-lander", "intersection"}
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_restore_with_a_seed_is_reproducible(name):
+def test_restore_with_a_seed_is_reproducible_and_another_seed_differs_where_the_dynamics_are_random(name):
     d = domains.get(name)
     env = d.make_env()
     space = seeded_actions(env, 105)
     walk(d, env, 6, np.random.default_rng(5), seed=5)
     state = d.snapshot(env)
     actions = [space.sample() for _ in range(REPLAY)]
-    a, b = d.make_env(), d.make_env()
+    a, b, other = d.make_env(), d.make_env(), d.make_env()
     assert np.array_equal(d.restore(a, state, seed=11), d.restore(b, state, seed=11))
-    assert play(a, actions) == play(b, actions)
+    d.restore(other, state, seed=12)
+    run = play(a, actions)
+    assert play(b, actions) == run
+    # where the dynamics are random, a seed that changed nothing would make the oracle's N runs one run
+    assert (play(other, actions) != run) is (name in RANDOM_AFTER_RESTORE)
 
 
 def test_unknown_domain_names_the_known_ones():
