@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import ray
 import start_checks
+import toy
 
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.errors import PifuzzError
@@ -46,14 +47,21 @@ SMALL = {  # a few seconds per iteration on 2 CPUs
 
 @pytest.fixture(scope="module")
 def pool_path(tmp_path_factory, ray_session):
-    ray.cloudpickle.register_pickle_by_value(start_checks)
     config = load_config(CONFIG, **SMALL)
     path = tmp_path_factory.mktemp("pool") / "pool.parquet"
     write_pool(path, fuzz(config.domain.build(), config.fuzz, seed=0))
     return path
 
 
+@pytest.fixture(scope="module")
+def disagreeing_pool(tmp_path_factory, ray_session):
+    path = tmp_path_factory.mktemp("pool") / "disagreeing.parquet"
+    write_pool(path, toy.disagreeing_pool())
+    return path
+
+
 def training(tmp_path, pool_path, mode, resume=False, **overrides):
+    ray.cloudpickle.register_pickle_by_value(start_checks)  # the callbacks travel to the env runners by value
     config = load_config(CONFIG, **{**SMALL, **overrides})
     return GuidedTraining(
         config, mode, tmp_path / "run", None if resume else pool_path, resume=resume, callbacks=start_checks.StartChecks
@@ -126,16 +134,25 @@ def test_logged_p_star_is_the_formula_on_the_logged_returns(tmp_path, pool_path)
 @pytest.mark.parametrize(
     "normalisation, expected, verdict", [("paper", 0.0, "return_solved"), ("max_abs", 0.375, "outcome")]
 )
-def test_p_star_and_the_verdict_that_feeds_c_follow_the_config(tmp_path, pool_path, normalisation, expected, verdict):
+def test_p_star_and_the_verdict_that_feeds_c_follow_the_config(
+    tmp_path, disagreeing_pool, normalisation, expected, verdict
+):
     run = training(
-        tmp_path, pool_path, "guided", **{"train.pstar_normalisation": normalisation, "oracle.verdict": verdict}
+        tmp_path, disagreeing_pool, "guided", **{"train.pstar_normalisation": normalisation, "oracle.verdict": verdict}
     )
     try:
         run.window.extend([-100.0, -200.0, -50.0])  # by hand (test_pstar): Δ = 2.5 (paper), 0.625 (max_abs)
         assert run.p_star() == pytest.approx(expected)
-        assert run.settings.verdict == verdict  # the oracle's PairResult.bug, hence TestResult.bugs and C
+        # A test of the run, as Algorithm 1 submits and folds it in, of the policy whose verdicts disagree on D.
+        submit = run.oracle.submit
+        run.oracle.submit = lambda policy, *args, **kwargs: submit(toy.descend, *args, **kwargs)
+        run._submit_test()
+        run._collect(started_by=run.iteration)
     finally:
         run.stop()
+    bugs = toy.DISAGREEING_BUGS[verdict]
+    assert run.records[0].bug_pair_ids == bugs and [pid for pid, _ in run.c.multiplicities()] == bugs
+    assert run.c.entries()[0].to_pylist() == canonical(run.domain, [run.pool.s_relaxed[i] for i in bugs])
 
 
 def test_standard_mode_never_injects_but_is_tested_as_often(tmp_path, pool_path):

@@ -116,10 +116,21 @@ def test_a_bug_is_confirmed_by_all_n_runs_and_a_non_bug_stops_once_every_verdict
 
 def test_the_toy_flaw_is_a_bug_under_every_verdict():
     # odd_trap: from an even s it reaches the goal; from the odd s' it oscillates until the time limit
-    for r in verdicts(toy.odd_trap, OracleSettings(runs=3, verdict="outcome")):
+    results = verdicts(toy.odd_trap, OracleSettings(runs=3, verdict="outcome"))
+    assert [r.pair_id for r in results if r.bug] == [i for i, x in enumerate(XS) if x % 2 == 0 and x + 1 < toy.GOAL]
+    for r in results:
         assert r.verdicts == dict.fromkeys(VERDICTS, r.bug)
         if r.bug:
             assert r.outcomes == [SUCCESS] * 3 and r.outcomes_relaxed == [TIMEOUT] * 3
+
+
+@pytest.mark.parametrize("verdict", VERDICTS)
+def test_the_verdict_that_counts_chooses_among_verdicts_that_disagree(verdict):
+    pool = toy.disagreeing_pool()
+    pairs = [(i, pool.s_relaxed[i], pool.s[i]) for i in range(len(pool))]
+    results = LockstepRunner(pool.domain, toy.descend, OracleSettings(runs=3, verdict=verdict)).test(pairs)
+    assert {v: [r.pair_id for r in results if r.verdicts[v]] for v in VERDICTS} == toy.DISAGREEING_BUGS
+    assert [r.pair_id for r in results if r.bug] == toy.DISAGREEING_BUGS[verdict]
 
 
 def test_without_early_exit_every_pair_gets_n_runs_and_the_same_verdicts():

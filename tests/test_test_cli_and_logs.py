@@ -6,12 +6,14 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+import toy
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import fuzz
+from pifuzz_rllib.core.oracle import VERDICTS
 from pifuzz_rllib.io.pool import write_pool
 from pifuzz_rllib.io.results import TestRecord, read_log, write_log
 
@@ -91,12 +93,23 @@ def test_pifuzz_test_writes_one_row_per_pair_and_a_summary(ray_session, capsys, 
     assert lines[3].startswith("runs from s': ") and lines[4].startswith("episodes from resets: ")
 
 
-def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, goto_pool, policies, tmp_path):
+@pytest.fixture(scope="module")
+def disagreeing_pool(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("pool") / "disagreeing.parquet"
+    write_pool(path, toy.disagreeing_pool())
+    return path
+
+
+@pytest.mark.parametrize("verdict", ["return_solved", "outcome"])  # the non-default ones; test_oracle has all
+def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, disagreeing_pool, tmp_path, verdict):
     out = tmp_path / "results.parquet"
-    code, printed, _ = run_test(capsys, goto_pool, f"{policies}:forward", out, "--verdict", "outcome")
-    assert code == 0 and "bugs (outcome verdict)" in printed
+    code, printed, _ = run_test(capsys, disagreeing_pool, "toy:descend", out, "--verdict", verdict)
+    bugs = toy.DISAGREEING_BUGS
+    assert code == 0 and printed.startswith(f"4 pairs, {len(bugs[verdict])} bugs ({verdict} verdict), ")
+    assert printed.splitlines()[1] == "bugs by verdict: " + ", ".join(f"{v} {len(ids)}" for v, ids in bugs.items())
     rows = pq.read_table(out).to_pylist()
-    assert all(r["bug"] == r["bug_outcome"] for r in rows)
+    assert [r["pair_id"] for r in rows if r["bug"]] == bugs[verdict]
+    assert {v: [r["pair_id"] for r in rows if r[f"bug_{v}"]] for v in VERDICTS} == bugs
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,12 @@ closer to the goal, so from s = x the relaxed s' = x + 1 has the other parity.
 - ``odd_trap``: moves right, except on odd cells x >= 5, where it moves left;
   from an odd cell it never escapes (it oscillates until the time limit). So
   s' is a bug exactly when s' is odd, i.e. when s is even.
+
+Pairs on which the three verdicts disagree (``disagreeing_pool``, with the
+policy ``descend``) live in dynamic-obstacles with its balls taken away (so
+the dynamics draw nothing), where an episode can end in all three outcomes:
+the goal (success, 1 - 0.9 t / 144), a wall walked into (failure, -1) or the
+time limit (timeout, 0).
 """
 
 from __future__ import annotations
@@ -23,7 +29,10 @@ import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 
+from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.domains.base import RNG_TYPE, SUCCESS, TIMEOUT, Domain, rng_from_record, rng_record
+from pifuzz_rllib.core.domains.minigrid_common import EMPTY_CELL, grid_array
+from pifuzz_rllib.core.fuzzer import Pool
 
 GOAL, LIMIT = 10, 30
 
@@ -100,4 +109,50 @@ def slow_trap(obs: np.ndarray) -> np.ndarray:
     return odd_trap(obs)
 
 
-forward.batched = odd_trap.batched = slow_trap.batched = True  # they take the whole observation batch
+# -- pairs on which the verdicts disagree --------------------------------------------------
+
+RIGHT, DOWN, LEFT, UP = range(4)  # MiniGrid's agent_dir
+DIRECTION = slice(147, 151)  # the one-hot of agent_dir in a MiniGrid observation (after the 7x7x3 image)
+
+
+def descend(obs: np.ndarray) -> np.ndarray:
+    """Facing down, walk forward (to the goal in the goal's column, else into the wall); facing left, turn
+    down; facing right or up, turn between the two until the time limit."""
+    turn_left, turn_right, forward = 0, 1, 2
+    action = {RIGHT: turn_left, UP: turn_right, DOWN: forward, LEFT: turn_left}
+    return np.array([action[int(d)] for d in np.argmax(obs[:, DIRECTION], axis=1)], dtype=np.int64)
+
+
+def without_balls(pos: tuple[int, int], direction: int) -> dict:
+    """A dynamic-obstacles state without balls, the agent at ``pos`` facing ``direction``, at step 0."""
+    d = domains.get("dynamic-obstacles")
+    env = d.make_env()
+    env.reset(seed=0)
+    s = d.snapshot(env)
+    grid = grid_array(s)
+    for x, y in s["obstacles"]:
+        grid[x, y] = EMPTY_CELL
+    return {**s, "grid": grid.ravel(), "obstacles": [], "agent_pos": np.array(pos), "agent_dir": direction}
+
+
+# pair id: (s', s, what ``descend`` does from each, in every run); every s' is another state
+DISAGREEING = {
+    0: ((4, 3, DOWN), (4, 3, DOWN), "s' = s, the goal (4, 4) in one step: no bug under any verdict"),
+    1: ((1, 1, DOWN), (2, 1, RIGHT), "a doomed s: a time-out (0) from s, the wall (-1) from s'"),
+    2: ((4, 1, DOWN), (4, 2, DOWN), "the goal from both, one step later from s'"),
+    3: ((1, 2, DOWN), (4, 1, DOWN), "the goal from s, the wall from s'"),
+}
+# the bug pair ids of ``descend`` under each verdict
+DISAGREEING_BUGS = {"return": [1, 2, 3], "return_solved": [2, 3], "outcome": [3]}
+
+
+def disagreeing_pool() -> Pool:
+    """The pairs of ``DISAGREEING`` as a pool D: the bugs of ``descend`` on it are ``DISAGREEING_BUGS``."""
+    d = domains.get("dynamic-obstacles")
+    s_relaxed = [without_balls(r[:2], r[2]) for r, _, _ in DISAGREEING.values()]
+    s = [without_balls(o[:2], o[2]) for _, o, _ in DISAGREEING.values()]
+    obs = np.stack([d.restore(d.make_env(), state) for state in s])
+    return Pool(domain=d, s_relaxed=s_relaxed, s=s, obs=obs)
+
+
+forward.batched = odd_trap.batched = slow_trap.batched = descend.batched = True  # they take the whole batch
