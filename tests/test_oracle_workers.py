@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -130,6 +131,44 @@ def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_sessi
     assert verdicts(one.test(snapshot, settings)) == verdicts(two.test(snapshot, settings))
     one.shutdown()
     two.shutdown()
+
+
+def rollout(domain, policy, state, seed: int) -> tuple[float, str]:
+    """Return and outcome of one episode of ``policy`` from ``state``, one observation at a time."""
+    env, done = domain.make_env(), False
+    obs, ret = domain.restore(env, state, seed=seed), 0.0
+    while not done:
+        obs, r, term, trunc, info = env.step(policy(np.asarray(obs, dtype=np.float32)[None])[0])
+        ret, done = ret + r, term or trunc
+    return ret, domain.outcome(env, r, term, trunc, info)
+
+
+def test_a_continuous_action_rllib_policy_on_the_workers_takes_the_actions_it_takes_alone(ray_session):
+    """An untrained PPO module with a Box(-1, 3) action (the drift world, whose env refuses an action outside
+    it, and whose return, -0.01 a² a step, traces every action): each run on the workers has the return and
+    outcome of the same policy stepped by hand."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    from pifuzz_rllib.rllib.policy import build_policy, snapshot_template
+
+    pool, env = toy.drift_pool(range(0, 8, 2)), toy.DriftWorld()
+    config = PPOConfig().rl_module(model_config={"fcnet_hiddens": [8]})
+    snapshot = snapshot_template(config, env.observation_space, env.action_space)
+    oracle = Oracle(pool, workers=1, num_cpus=0.25)
+    try:
+        results = oracle.test(snapshot, dataclasses.replace(SETTINGS, early_exit=False)).results
+    finally:
+        oracle.shutdown()
+    policy = build_policy(snapshot, env.action_space)
+    for r in results:
+        for side, state, returns, outcomes in (
+            ("s", pool.s[r.pair_id], r.returns, r.outcomes),
+            ("s'", pool.s_relaxed[r.pair_id], r.returns_relaxed, r.outcomes_relaxed),
+        ):
+            alone = [rollout(pool.domain, policy, state, seed) for seed in r.seeds]
+            assert [o for _, o in alone] == outcomes, (r.pair_id, side)
+            assert returns == pytest.approx([ret for ret, _ in alone], rel=1e-6, abs=1e-9), (r.pair_id, side)
+    assert len({r.returns[0] for r in results}) == len(pool)  # the actions differ from pair to pair
 
 
 # -- faults: each test has its own retry budget ---------------------------------------

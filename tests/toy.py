@@ -12,6 +12,11 @@ closer to the goal, so from s = x the relaxed s' = x + 1 has the other parity.
   from an odd cell it never escapes (it oscillates until the time limit). So
   s' is a bug exactly when s' is odd, i.e. when s is even.
 
+Drift world (``Drift``): the line world with a continuous action, a move by
+a in Box(-1, 3) (asymmetric, so an action left in the module's [-1, 1] is
+another action), -0.01 a² per step; the env refuses an action outside its
+space.
+
 Pairs on which the three verdicts disagree (``disagreeing_pool``, with the
 policy ``descend``) live in dynamic-obstacles with its balls taken away (so
 the dynamics draw nothing), where an episode can end in all three outcomes:
@@ -80,6 +85,50 @@ class Line(Domain):
 
     def relax(self, state, rng):
         return {**state, "x": int(state["x"]) + 1}
+
+
+class DriftWorld(LineWorld):
+    action_space = gym.spaces.Box(-1.0, 3.0, shape=(1,), dtype=np.float32)
+
+    def __init__(self):
+        self.x, self.t = 0.0, 0
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"action {action!r} is not in {self.action_space}")
+        self.t += 1
+        a = float(action[0])
+        if self.np_random.random() >= 0.2:
+            self.x += a
+        done = self.x >= GOAL
+        return self.obs(), (1.0 if done else -0.01 * a * a), done, self.t >= LIMIT, {}
+
+
+@dataclasses.dataclass(frozen=True)
+class Drift(Line):
+    name: ClassVar[str] = "drift"
+    state_type: ClassVar[pa.StructType] = pa.struct([("x", pa.float64()), ("t", pa.int64()), ("rng", RNG_TYPE)])
+
+    def make_env(self) -> gym.Env:
+        return DriftWorld()
+
+    def _restore(self, env, state):
+        env.x, env.t, env._np_random = float(state["x"]), int(state["t"]), rng_from_record(state["rng"])
+        return env.obs()
+
+    def relax(self, state, rng):
+        return {**state, "x": float(state["x"]) + 1.0}
+
+
+def drift_pool(xs) -> Pool:
+    """A pool of drift-world pairs with s at each x of ``xs``."""
+    d, env = Drift(), DriftWorld()
+    env.reset(seed=0)
+    s = []
+    for x in xs:
+        env.x = float(x)
+        s.append(d.snapshot(env))
+    return Pool(domain=d, s_relaxed=[d.relax(r, None) for r in s], s=s, obs=np.stack([[r["x"], r["x"] % 2] for r in s]))
 
 
 def line_pairs(xs) -> list[tuple[int, dict, dict]]:
