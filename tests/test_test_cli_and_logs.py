@@ -103,7 +103,7 @@ def disagreeing_pool(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("verdict", ["return_solved", "outcome"])  # the non-default ones; test_oracle has all
 def test_the_verdict_flag_chooses_the_verdict_that_counts(ray_session, capsys, disagreeing_pool, tmp_path, verdict):
     out = tmp_path / "results.parquet"
-    code, printed, _ = run_test(capsys, disagreeing_pool, "toy:descend", out, "--verdict", verdict)
+    code, printed, _ = run_test(capsys, disagreeing_pool, "toy:descend", out, "--verdict", verdict, "--workers", "1")
     bugs = toy.DISAGREEING_BUGS
     assert code == 0 and printed.startswith(f"4 pairs, {len(bugs[verdict])} bugs ({verdict} verdict), ")
     assert printed.splitlines()[1] == "bugs by verdict: " + ", ".join(f"{v} {len(ids)}" for v, ids in bugs.items())
