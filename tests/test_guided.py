@@ -143,7 +143,8 @@ def test_p_star_and_the_verdict_that_feeds_c_follow_the_config(
     try:
         run.window.extend([-100.0, -200.0, -50.0])  # by hand (test_pstar): Δ = 2.5 (paper), 0.625 (max_abs)
         assert run.p_star() == pytest.approx(expected)
-        # A test of the run, as Algorithm 1 submits and folds it in, of the policy whose verdicts disagree on D.
+        # One test as Algorithm 1 submits and folds it in, the oracle testing toy.descend (whose verdicts
+        # disagree on D) in place of the module's weights.
         submit = run.oracle.submit
         run.oracle.submit = lambda policy, *args, **kwargs: submit(toy.descend, *args, **kwargs)
         run._submit_test()
