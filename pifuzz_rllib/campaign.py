@@ -42,6 +42,7 @@ from pathlib import Path
 
 import yaml
 
+import pifuzz_rllib
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.atomic import write_text
@@ -148,8 +149,6 @@ def train_command(planned: PlannedRun, config: str, pool: str, out: str) -> list
 def code_commit() -> str:
     """The git commit of the code that runs (``-dirty`` if the package or configs differ from it), or the
     package's version outside a git checkout."""
-    import pifuzz_rllib
-
     root = Path(pifuzz_rllib.__file__).resolve().parent.parent
     try:
         head = subprocess.run(
