@@ -6,6 +6,7 @@ Unknown keys and out-of-range values are errors that name the file and key.
 from __future__ import annotations
 
 import dataclasses
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -17,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.oracle import OracleSettings
+from pifuzz_rllib.core.plugins import is_file_module
 
 SHIPPED = "pifuzz_rllib.configs"  # configs/ at the top of the repository, shipped as this package's data
 
@@ -26,14 +28,19 @@ class _Strict(BaseModel):
 
 
 class DomainConfig(_Strict):
-    name: str = Field(description="registered domain name, see `pifuzz_rllib.core.domains.names()`")
+    name: str = Field(
+        description="registered domain name (see `pifuzz_rllib.core.domains.names()`), or a plugin: MODULE:CLASS or "
+        "path/to/file.py:CLASS (relative to the config's folder), which is imported (docs/your-domain.md)"
+    )
     options: dict[str, Any] = Field(default_factory=dict, description="the domain's dataclass fields")
 
     @pydantic.field_validator("name")
     @classmethod
     def _known(cls, name: str) -> str:
-        if name not in domains.names():
-            raise ValueError(f"unknown domain {name!r}; known domains: {', '.join(domains.names())}")
+        try:
+            domains.domain_class(name)
+        except PifuzzError as e:
+            raise ValueError(str(e)) from None
         return name
 
     @pydantic.model_validator(mode="after")
@@ -216,6 +223,7 @@ def _read_raw(path: str | Path, seen: tuple[str, ...] = ()) -> dict:
         raise PifuzzError(f"{path}: not valid YAML{at}") from None
     if not isinstance(raw, dict):
         raise PifuzzError(f"{path}: a config must be a YAML mapping")
+    _plugin_near(raw, path)
     if "base" not in raw:
         return raw
     base, seen = raw.pop("base"), (*seen, str(Path(path).resolve()))
@@ -224,6 +232,17 @@ def _read_raw(path: str | Path, seen: tuple[str, ...] = ()) -> dict:
     if not isinstance(base, str) or str(Path(spec).resolve()) in seen:
         raise PifuzzError(f"{path}: base must name another config (a shipped name or a path), without a cycle")
     return _merge(_read_raw(spec, seen), raw)
+
+
+def _plugin_near(raw: dict, path: str | Path) -> None:
+    """Make a ``domain.name`` that names a plugin file (``file.py:CLASS``) relative to the config's folder."""
+    domain = raw.get("domain")
+    name = domain.get("name") if isinstance(domain, dict) else None
+    if not (isinstance(name, str) and Path(path).is_file() and domains.is_spec(name)):
+        return
+    module, _, cls = name.rpartition(":")
+    if is_file_module(module) and not Path(module).is_absolute():
+        domain["name"] = f"{os.path.normpath(Path(path).parent / module)}:{cls}"
 
 
 def _merge(base: dict, top: dict) -> dict:

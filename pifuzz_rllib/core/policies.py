@@ -7,9 +7,6 @@ or a path to a ``.py`` file), e.g. ``my_controllers:heuristic`` or
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,38 +14,17 @@ from typing import Any
 import numpy as np
 
 from pifuzz_rllib.core.errors import PifuzzError
+from pifuzz_rllib.core.plugins import load_object
 
 Policy = Callable[[Any], Any]  # one observation -> one action
 BatchPolicy = Callable[[np.ndarray], np.ndarray]  # a batch of observations -> their actions
 
 
-def _import(module: str):
-    if module.endswith(".py"):
-        path = Path(module)
-        if not path.is_file():
-            raise PifuzzError(f"policy file {module!r} not found")
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[path.stem] = mod
-        spec.loader.exec_module(mod)
-        return mod
-    if "" not in sys.path:
-        sys.path.insert(0, "")  # like `python -m`: modules in the working directory
-    return importlib.import_module(module)
-
-
 def load_callable(spec: str) -> Policy:
-    """The callable named by ``module:function``."""
-    module, sep, name = spec.rpartition(":")
-    if not sep or not module or not name:
-        raise PifuzzError(f"policy {spec!r}: expected MODULE:FUNCTION, e.g. my_policies:greedy")
-    try:
-        mod = _import(module)
-    except ImportError as e:
-        raise PifuzzError(f"policy {spec!r}: cannot import {module!r}: {e}") from None
-    fn = getattr(mod, name, None)
+    """The callable named by ``module:function``; ``PifuzzError`` if there is none."""
+    fn = load_object(spec, "policy", "my_policies:greedy")
     if not callable(fn):
-        raise PifuzzError(f"policy {spec!r}: {module!r} has no callable {name!r}")
+        raise PifuzzError(f"policy {spec!r}: {spec.rpartition(':')[2]!r} is not callable")
     return fn
 
 

@@ -2,7 +2,9 @@
 
 Metadata keys (UTF-8): ``pifuzz.kind`` (``pair-pool``, ``bug-multiset``,
 ``oracle-results``, ``test-log``), ``pifuzz.schema_version``, and for
-domain-bound files ``pifuzz.domain`` and ``pifuzz.domain_options`` (JSON).
+domain-bound files ``pifuzz.domain`` (the name), ``pifuzz.domain_options`` (JSON) and, for a plugin domain,
+``pifuzz.domain_import`` (the ``MODULE:CLASS`` or ``path/to/file.py:CLASS`` that named it). Reading a file never
+imports the plugin it records (``domains.recorded_class``).
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ def header(kind: str, version: int, domain: Domain | None = None, **extra: str) 
     meta = {"kind": kind, "schema_version": str(version), **extra}
     if domain is not None:
         meta.update(domain=domain.name, domain_options=json.dumps(domain.options(), sort_keys=True))
+        spec = domains.import_spec(domain)
+        if spec is not None:
+            meta.update(domain_import=spec)
     return {(META + k).encode(): v.encode() for k, v in meta.items()}
 
 
@@ -78,9 +83,8 @@ def header_options(path: Path, meta: dict[str, str]) -> dict:
 
 def file_domain(path: Path, meta: dict[str, str]) -> Domain:
     """The domain a file's header names, built with the options it records."""
-    if meta.get("domain") not in domains.names():
-        raise PifuzzError(f"{path}: {meta.get('kind')} of unknown domain {meta.get('domain')!r}")
-    return domains.get(meta["domain"], **header_options(path, meta))
+    cls = domains.recorded_class(str(meta.get("domain")), meta.get("domain_import"), f"{path}: {meta.get('kind')}")
+    return domains.build(cls, header_options(path, meta), f"{path}: domain {cls.name!r}")
 
 
 def file_kind(path: str | Path) -> str | None:

@@ -1,6 +1,6 @@
 """``bipedal``: Gymnasium's BipedalWalker-v3 (normal terrain), continuous actions, raw 24-D observation.
 
-State: restored exactly by seed + action replay (see ``box2d``). BipedalWalker
+State: restored exactly by seed + action replay (see ``replay``). BipedalWalker
 reuses its ``b2World`` across resets, which makes replays diverge (measured:
 from step 64), so this domain gives the env a new world before every reset,
 in the original episode and in the replay alike.
@@ -33,7 +33,7 @@ import pyarrow as pa
 from gymnasium.envs.box2d import bipedal_walker as bw
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
-from pifuzz_rllib.core.domains.box2d import Box2DDomain
+from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
 from pifuzz_rllib.core.errors import NotRelaxable
 
 DEFAULT_ROUGHNESS = 0.8  # BipedalWalker's own damping of the terrain slope
@@ -89,21 +89,17 @@ def walker_observation(u: gym.Env) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True)
-class Bipedal(Box2DDomain):
+class Bipedal(ReplayDomain):
     name: ClassVar[str] = "bipedal"
-    state_type: ClassVar[pa.StructType] = pa.struct(
-        [
-            ("seed", pa.int64()),
-            ("actions", pa.list_(pa.list_(pa.float32()))),
-            ("override_at", pa.int64()),
-            ("terrain_y", pa.list_(pa.float64())),
-            ("terrain_from", pa.int64()),
-            ("hull_x", pa.float64()),
-            ("elapsed_steps", pa.int64()),
-        ]
+    state_type: ClassVar[pa.StructType] = replay_state_type(
+        pa.list_(pa.float32()), terrain_y=pa.list_(pa.float64()), terrain_from=pa.int64(), hull_x=pa.float64()
     )
 
     env_id: str = "BipedalWalker-v3"
+
+    def make_base_env(self) -> gym.Env:
+        return gym.make(self.env_id)
+
     #: slope damping of the relaxed terrain (π-fuzz: 0.7 against the default 0.8)
     roughness: float = 0.7
     #: terrain steps between the hull and the first regenerated point
@@ -112,10 +108,10 @@ class Bipedal(Box2DDomain):
     def _before_reset(self, u: gym.Env) -> None:
         fresh_world(u)
 
-    def _terrain_keys(self) -> tuple[str, ...]:
+    def _override_keys(self) -> tuple[str, ...]:
         return ("terrain_y", "terrain_from")
 
-    def _terrain(self, u: gym.Env) -> dict[str, Any]:
+    def _unrelaxed(self, u: gym.Env) -> dict[str, Any]:
         return {"terrain_y": np.array(u.terrain_y, dtype=np.float64), "terrain_from": -1}
 
     def _extra(self, u: gym.Env) -> dict[str, Any]:
@@ -135,8 +131,8 @@ class Bipedal(Box2DDomain):
         u.terrain = list(reversed(edges))
         u.terrain_y = ys
 
-    def _observe(self, u: gym.Env) -> np.ndarray:
-        return walker_observation(u)
+    def _observe(self, env: gym.Env, obs: Any) -> np.ndarray:
+        return walker_observation(env.unwrapped)
 
     def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
         """Reached the end of the course / fell (the hull touched the ground) or walked off its start /

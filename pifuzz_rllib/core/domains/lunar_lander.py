@@ -1,6 +1,6 @@
 """``lunar-lander``: Gymnasium's LunarLander-v3, discrete actions, raw 8-D observation.
 
-State: restored exactly by seed + action replay (see ``box2d``); the engine
+State: restored exactly by seed + action replay (see ``replay``); the engine
 dispersion draws continue from the replayed ``np_random``.
 
 Relaxation (π-fuzz): the helipad height is redrawn from U(H/12, H/4), i.e. at
@@ -32,7 +32,7 @@ import pyarrow as pa
 from gymnasium.envs.box2d import lunar_lander as ll
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
-from pifuzz_rllib.core.domains.box2d import Box2DDomain
+from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
 from pifuzz_rllib.core.errors import NotRelaxable
 
 W = ll.VIEWPORT_W / ll.SCALE
@@ -110,26 +110,23 @@ def smooth_terrain(height: np.ndarray) -> list[float]:
 
 
 @dataclasses.dataclass(frozen=True)
-class LunarLander(Box2DDomain):
+class LunarLander(ReplayDomain):
     name: ClassVar[str] = "lunar-lander"
-    state_type: ClassVar[pa.StructType] = pa.struct(
-        [
-            ("seed", pa.int64()),
-            ("actions", pa.list_(pa.int64())),
-            ("override_at", pa.int64()),
-            ("helipad_y", pa.float64()),
-            ("terrain_y", pa.list_(pa.float64())),
-            ("elapsed_steps", pa.int64()),
-        ]
+    state_type: ClassVar[pa.StructType] = replay_state_type(
+        pa.int64(), helipad_y=pa.float64(), terrain_y=pa.list_(pa.float64())
     )
 
     env_id: str = "LunarLander-v3"
+
+    def make_base_env(self) -> gym.Env:
+        return gym.make(self.env_id)
+
     has_guard: ClassVar[bool] = True
 
-    def _terrain_keys(self) -> tuple[str, ...]:
+    def _override_keys(self) -> tuple[str, ...]:
         return ("helipad_y", "terrain_y")
 
-    def _terrain(self, u: gym.Env) -> dict[str, Any]:
+    def _unrelaxed(self, u: gym.Env) -> dict[str, Any]:
         ys = [p[0][1] for p in u.sky_polys] + [u.sky_polys[-1][1][1]]
         return {"helipad_y": float(u.helipad_y), "terrain_y": np.array(ys, dtype=np.float64)}
 
@@ -146,8 +143,8 @@ class LunarLander(Box2DDomain):
         u.helipad_y = float(override["helipad_y"])
         u.prev_shaping = shaping(lander_state(u))
 
-    def _observe(self, u: gym.Env) -> np.ndarray:
-        return lander_observation(u)
+    def _observe(self, env: gym.Env, obs: Any) -> np.ndarray:
+        return lander_observation(env.unwrapped)
 
     def guard(self, env: gym.Env) -> bool:
         """π-fuzz's guard: the lander is at least H/6 above the pad (not already falling onto it)."""
@@ -162,9 +159,10 @@ class LunarLander(Box2DDomain):
         u = env.unwrapped
         return FAILURE if u.game_over or abs(lander_state(u)[0]) >= 1.0 else SUCCESS
 
-    def _replay(self, u: gym.Env, actions: list, obs: Any) -> Any:
+    def _replay(self, env: gym.Env, actions: list, obs: Any) -> Any:
+        u = env.unwrapped
         if u.continuous or u.enable_wind or u.render_mode is not None or not actions:
-            return super()._replay(u, actions, obs)
+            return super()._replay(env, actions, obs)
         for a in actions:
             physics_step(u, a)
         state = lander_state(u)
