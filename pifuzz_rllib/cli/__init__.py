@@ -12,12 +12,12 @@ import argparse
 import os
 import sys
 
-from pifuzz_rllib.cli import evaluate, fuzz, pool, results, testing, train
+from pifuzz_rllib.cli import domains, evaluate, fuzz, pool, results, testing, train
 from pifuzz_rllib.cli.common import DISK_ERRNOS, EXIT_BAD_INPUT, EXIT_INCOMPLETE
 from pifuzz_rllib.core.errors import PifuzzError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INCOMPLETE", "main", "parser"]
-FAMILIES = (fuzz, testing, train, results, evaluate, pool)
+FAMILIES = (fuzz, testing, train, results, evaluate, pool, domains)
 
 
 def parser() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ import sys
 import ray
 from ray._raylet import AuthenticationMode, AuthenticationTokenLoader, Config, get_authentication_mode
 
+from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.errors import PifuzzError
 
 AUTH_MODE, AUTH_TOKEN, AUTH_TOKEN_PATH = "RAY_AUTH_MODE", "RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH"
@@ -53,8 +54,10 @@ def start_ray(address: str | None = None, num_cpus: int | None = None) -> None:
     local single-node Ray (all cores by default), never an unrelated Ray that happens to run here.
 
     A new local Ray gets token authentication with its own token (``local_auth_env``), set in this
-    process's environment before Ray starts, whatever ``RAY_AUTH_MODE`` said.
+    process's environment before Ray starts, whatever ``RAY_AUTH_MODE`` said. The plugin domains named so
+    far are shipped to the workers (``ship_plugins``).
     """
+    ship_plugins()
     if ray.is_initialized():
         return
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
@@ -68,6 +71,13 @@ def start_ray(address: str | None = None, num_cpus: int | None = None) -> None:
             start_watchdog()
     except (ConnectionError, ValueError, RuntimeError) as e:
         raise PifuzzError(f"cannot start or join Ray at {address or 'a local node'}: {e}") from None
+
+
+def ship_plugins() -> None:
+    """Pickle the classes of the plugin domains named in this process by value, so Ray workers need not be able
+    to import their modules (a ``path/to/file.py:CLASS`` is on no worker's path)."""
+    for module in domains.plugin_modules():
+        ray.cloudpickle.register_pickle_by_value(module)
 
 
 def local_ray_pids() -> list[int]:
