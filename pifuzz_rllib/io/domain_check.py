@@ -31,12 +31,13 @@ from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains.base import FAILURE, OUTCOMES, SEED_BOUND, SUCCESS, TIMEOUT, Domain, StateRecord
 from pifuzz_rllib.core.errors import NotRelaxable, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool, fuzz
-from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, run_seed
+from pifuzz_rllib.core.oracle import run_seed
 from pifuzz_rllib.core.policies import BatchPolicy
 from pifuzz_rllib.io.pool import read_pool, to_table, write_pool
 
 STEPS = 50  # equal actions after a restore (the default)
 RANK = {FAILURE: 0, TIMEOUT: 1, SUCCESS: 2}  # "no worse" for the relax check
+MAX_EPISODE = 100_000  # steps: an episode longer than this has no end
 CHECKS = ("restore", "records", "relax", "outcomes", "determinism")
 
 
@@ -216,42 +217,49 @@ def relaxed_pairs(domain: Domain, found: list[Probe], seed: int) -> tuple[list[t
     return out, Check("relax", True, f"pure ({refused} of {len(found)} states not relaxable)")
 
 
-def random_policy(space: gym.Space, seed: int) -> BatchPolicy:
-    """A batched policy of uniformly random actions from ``space``, seeded."""
-    space = copy.deepcopy(space)
-    space.seed(seed)
+def episode(domain: Domain, env: gym.Env, state: StateRecord, seed: int, act) -> tuple[float, str]:
+    """Return and outcome of one episode from ``state`` (restored with ``seed``), acting by ``act(obs)``."""
+    obs, ret = domain.restore(env, state, seed=seed), 0.0
+    for _ in range(MAX_EPISODE):
+        obs, r, term, trunc, info = env.step(act(obs))
+        ret += float(r)
+        if term or trunc:
+            return ret, domain.outcome(env, r, term, trunc, info)
+    raise RuntimeError(f"an episode did not end within {MAX_EPISODE} steps (has the env a time limit?)")
 
-    def act(obs: np.ndarray) -> np.ndarray:
-        return np.asarray([space.sample() for _ in range(len(obs))])
 
-    act.batched = True
-    return act
+def actor(env: gym.Env, policy: BatchPolicy | None, seed: int):
+    """``obs -> action``: the batched ``policy`` on one observation, or (None) random actions seeded by ``seed``,
+    so the runs from s and from s' take the same random actions."""
+    if policy is not None:
+        return lambda obs: policy(np.asarray(obs)[None])[0]
+    space = _space(env, seed)
+    return lambda obs: space.sample()
 
 
 def check_relax_and_outcomes(
-    domain: Domain, pairs: list[tuple[Probe, StateRecord]], policy: BatchPolicy, name: str, seed: int, pure: str
+    domain: Domain, pairs: list[tuple[Probe, StateRecord]], policy: BatchPolicy | None, name: str, seed: int, pure: str
 ) -> tuple[Check, Check]:
-    """The runs from s and from s' (one each per pair, with a shared run seed): the relax share, the outcomes.
-    ``pure``: what the purity part of the relax check found."""
-    starts = []
-    for i, (p, relaxed) in enumerate(pairs):
-        run = run_seed(seed, i, 0)
-        starts += [(p.state, run), (relaxed, run)]
+    """One run from s and one from s' per pair, with a shared run seed (and, for a random policy, the same
+    actions): the relax share, and the outcomes. ``pure``: what the purity part of the relax check found."""
+    env, runs = domain.make_env(), []
     try:
-        returns, outcomes, _ = LockstepRunner(domain, policy, OracleSettings(runs=1, batch=16), name).episodes(starts)
+        for i, (p, relaxed) in enumerate(pairs):
+            run = run_seed(seed, i, 0)
+            runs.append([episode(domain, env, x, run, actor(env, policy, run)) for x in (p.state, relaxed)])
     except Exception as e:  # the domain's own code failing is what this check finds
         failed = Check("outcomes", False, f"a run from a restored state raised {type(e).__name__}: {e}")
         return Check("relax", False, "no runs (see outcomes)"), failed
-    counts = {o: outcomes.count(o) for o in OUTCOMES}
+    outcomes = [o for pair in runs for _, o in pair]
     bad = next((o for o in outcomes if o not in OUTCOMES), None)
     if bad is not None:
         outcome = Check("outcomes", False, f"outcome {bad!r} is none of {', '.join(OUTCOMES)}")
         return Check("relax", False, "no verdict (see outcomes)"), outcome
-    outcome = Check("outcomes", True, f"{len(outcomes)} episodes: " + ", ".join(f"{n} {o}" for o, n in counts.items()))
-    s_out, r_out = outcomes[0::2], outcomes[1::2]
-    no_worse = [RANK[b] >= RANK[a] for a, b in zip(s_out, r_out)]
-    better = sum(RANK[b] > RANK[a] for a, b in zip(s_out, r_out))
-    higher = sum(b >= a for a, b in zip(returns[0::2], returns[1::2]))
+    counts = ", ".join(f"{outcomes.count(o)} {o}" for o in OUTCOMES)
+    outcome = Check("outcomes", True, f"{len(outcomes)} episodes: {counts}")
+    no_worse = [RANK[b] >= RANK[a] for (_, a), (_, b) in runs]
+    better = sum(RANK[b] > RANK[a] for (_, a), (_, b) in runs)
+    higher = sum(rb >= ra for (ra, _), (rb, _) in runs)
     share = sum(no_worse) / len(no_worse)
     detail = (
         f"{pure}; from s' {name} ends no worse than from s in {sum(no_worse)} of {len(no_worse)} runs ({share:.0%}; "
@@ -259,7 +267,7 @@ def check_relax_and_outcomes(
     )
     if share <= 0.5:
         i = no_worse.index(False)
-        detail += f"; e.g. state at {pairs[i][0].how}: {s_out[i]} from s, {r_out[i]} from s'"
+        detail += f"; e.g. state at {pairs[i][0].how}: {runs[i][0][1]} from s, {runs[i][1][1]} from s'"
     return Check("relax", share > 0.5, detail), outcome
 
 
@@ -294,8 +302,6 @@ def check_domain(
     pairs, relax = relaxed_pairs(domain, found, seed)
     records = check_records(domain, pairs, seed, steps) if pairs else Check("records", False, "no pairs (see relax)")
     if relax.passed:
-        env = domain.make_env()
-        policy = random_policy(env.action_space, seed) if policy is None else policy
         relax, outcomes = check_relax_and_outcomes(domain, pairs, policy, policy_name, seed, relax.detail)
     else:
         outcomes = Check("outcomes", False, "no runs (see relax)")

@@ -91,12 +91,13 @@ def pool_info(path: str | Path) -> dict[str, Any]:
 
 
 def read_pool(path: str | Path, expect: Domain | None = None) -> Pool:
-    """Load a pool; with ``expect``, it must belong to that domain with the same options."""
+    """Load a pool; with ``expect``, it must belong to that domain with the same options (and then ``expect`` is
+    its domain: a plugin the caller already holds need not be found from the header)."""
     path = Path(path)
     meta = read_header(path, KIND, SCHEMA_VERSION)
-    domain = file_domain(path, meta)
     if expect is not None:
         check_domain(path, meta, expect)
+    domain = file_domain(path, meta) if expect is None else expect
     table = read_parquet(path, pool_schema(domain))
     return Pool(
         domain=domain,

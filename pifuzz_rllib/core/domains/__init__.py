@@ -101,7 +101,10 @@ def domain_class(name: str) -> type[Domain]:
         return _PLUGINS[name][1]
     eps = _entry_points()
     if name in eps:
-        return _plugin(eps[name].load(), eps[name].value)
+        cls = _plugin(eps[name].load(), eps[name].value)
+        if cls.name != name:
+            raise PifuzzError(f"entry point {name!r} ({eps[name].value}) names a domain called {cls.name!r}")
+        return cls
     raise PifuzzError(
         f"unknown domain {name!r}; known domains: {', '.join(names())} "
         "(or MODULE:CLASS, path/to/file.py:CLASS, see docs/your-domain.md)"

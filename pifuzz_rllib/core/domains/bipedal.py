@@ -95,6 +95,7 @@ class Bipedal(ReplayDomain):
         pa.list_(pa.float32()), terrain_y=pa.list_(pa.float64()), terrain_from=pa.int64(), hull_x=pa.float64()
     )
 
+    reset_undoes_override: ClassVar[bool] = True  # reset builds a new terrain
     env_id: str = "BipedalWalker-v3"
 
     def make_base_env(self) -> gym.Env:

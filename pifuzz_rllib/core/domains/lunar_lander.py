@@ -116,6 +116,7 @@ class LunarLander(ReplayDomain):
         pa.int64(), helipad_y=pa.float64(), terrain_y=pa.list_(pa.float64())
     )
 
+    reset_undoes_override: ClassVar[bool] = True  # reset builds a new terrain
     env_id: str = "LunarLander-v3"
 
     def make_base_env(self) -> gym.Env:

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -58,7 +59,8 @@ class ReplayRecorder(gym.Wrapper):
     values replay bit for bit.
     """
 
-    def __init__(self, env: gym.Env, before_reset=None):
+    def __init__(self, env: gym.Env, before_reset: Callable[[ReplayRecorder], None] | None = None):
+        """``before_reset(recorder)`` runs before each reset."""
         super().__init__(env)
         self._seeds = np.random.default_rng()
         self._before_reset = before_reset
@@ -66,6 +68,7 @@ class ReplayRecorder(gym.Wrapper):
         self.actions: list[Any] = []
         self.override_at = -1
         self.override: dict[str, Any] = {}
+        self.unrelaxed: dict[str, Any] | None = None  # what an override replaced, put back at the next reset
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is not None:
@@ -76,7 +79,7 @@ class ReplayRecorder(gym.Wrapper):
     def start(self, episode_seed: int, options: dict | None = None):
         """Reset the env with ``episode_seed`` and record it, leaving the seed stream of unseeded resets alone."""
         if self._before_reset is not None:
-            self._before_reset(self.env.unwrapped)
+            self._before_reset(self)
         self.episode_seed, self.actions, self.override_at, self.override = episode_seed, [], -1, {}
         return self.env.reset(seed=episode_seed, options=options)
 
@@ -110,12 +113,22 @@ class ReplayDomain(Domain):
     checks it); the randomness of its steps must come from ``env.unwrapped.np_random``.
     """
 
+    #: Whether the env's own reset undoes an override (Box2D: it rebuilds the terrain); if not, the values it
+    #: replaced are put back before the next reset, so an override never outlives its episode.
+    reset_undoes_override: ClassVar[bool] = False
+
     @abc.abstractmethod
     def make_base_env(self) -> gym.Env:
         """A new env with the domain's wrapper stack (a flat ``Box`` observation), without the recorder."""
 
     def make_env(self) -> gym.Env:
-        return ReplayRecorder(self.make_base_env(), before_reset=self._before_reset)
+        return ReplayRecorder(self.make_base_env(), before_reset=self._new_episode)
+
+    def _new_episode(self, rec: ReplayRecorder) -> None:
+        if rec.unrelaxed is not None:
+            self._apply_override(rec.env.unwrapped, rec.unrelaxed)
+            rec.unrelaxed = None
+        self._before_reset(rec.env.unwrapped)
 
     def _before_reset(self, u: gym.Env) -> None:
         """Hook run on the unwrapped env before each reset."""
@@ -165,6 +178,8 @@ class ReplayDomain(Domain):
         if override_at >= 0:
             rec.override_at = override_at
             rec.override = {k: state[k] for k in self._override_keys()}
+            if not self.reset_undoes_override:
+                rec.unrelaxed = self._unrelaxed(env.unwrapped)
             self._apply_override(env.unwrapped, rec.override)
             obs = self._replay(rec.env, actions[cut:], self._observe(rec.env, obs))
         rec.actions = actions

@@ -1,0 +1,77 @@
+"""Plugin domains for the tests: a corridor written on ``ReplayDomain``, and two with planted defects.
+
+Corridor: the agent stands at an integer x (0, 1 or 2 at reset) and must reach the goal (x >= 6) within 30
+steps. Action 1 moves +1, action 0 moves -1; with probability 0.2 (drawn from the env's RNG) a move slips and
+does nothing. The observation is x alone; the relaxation lowers the goal, an attribute of the env.
+
+- ``DropsLastAction``: its restore replays every action but the last (an inexact restore).
+- ``HarderRelax``: its "relaxation" raises the goal out of reach (a relaxation that makes the task harder).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import pyarrow as pa
+
+from pifuzz_rllib.core.domains.base import SUCCESS, TIMEOUT
+from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
+
+
+class CorridorEnv(gym.Env):
+    observation_space = gym.spaces.Box(-100.0, 100.0, shape=(1,), dtype=np.float32)
+    action_space = gym.spaces.Discrete(2)
+    goal = 6
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = int(self.np_random.integers(0, 3))
+        return np.array([self.x], dtype=np.float32), {}
+
+    def step(self, action):
+        if self.np_random.random() >= 0.2:
+            self.x += 1 if int(action) == 1 else -1
+        done = self.x >= self.goal
+        return np.array([self.x], dtype=np.float32), (1.0 if done else -0.01), done, False, {}
+
+
+@dataclasses.dataclass(frozen=True)
+class Corridor(ReplayDomain):
+    name: ClassVar[str] = "corridor"
+    state_type: ClassVar[pa.StructType] = replay_state_type(pa.int64(), goal=pa.int64())
+
+    def make_base_env(self) -> gym.Env:
+        return gym.wrappers.TimeLimit(CorridorEnv(), max_episode_steps=30)
+
+    def outcome(self, env, reward, terminated, truncated, info) -> str:
+        return SUCCESS if terminated else TIMEOUT
+
+    def relax(self, state: dict, rng: np.random.Generator) -> dict:
+        return {**state, "override_at": len(state["actions"]), "goal": int(state["goal"]) - 2}
+
+
+@dataclasses.dataclass(frozen=True)
+class DropsLastAction(Corridor):
+    name: ClassVar[str] = "drops-last-action"
+
+    def _replay(self, env: gym.Env, actions: list, obs: Any) -> Any:
+        return super()._replay(env, actions[:-1], obs)
+
+
+@dataclasses.dataclass(frozen=True)
+class HarderRelax(Corridor):
+    name: ClassVar[str] = "harder-relax"
+
+    def relax(self, state: dict, rng: np.random.Generator) -> dict:
+        return {**state, "override_at": len(state["actions"]), "goal": int(state["goal"]) + 40}
+
+
+def right(obs: np.ndarray) -> np.ndarray:
+    """Always moves right: reaches the corridor's goal from every reset state."""
+    return np.ones(len(obs), dtype=np.int64)
+
+
+right.batched = True
