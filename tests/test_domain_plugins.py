@@ -48,7 +48,7 @@ def test_a_plugin_is_named_by_module_or_by_file(no_plugins):
     "spec, message",
     [
         ("domain_plugins:right", "not a subclass of pifuzz_rllib.core.domains.Domain"),
-        ("domain_plugins:Nope", "has no 'Nope'"),
+        ("domain_plugins:Nope", "has no class 'Nope'"),
         ("no_such_module_xyz:Corridor", "cannot import 'no_such_module_xyz'"),
         ("missing/file.py:Corridor", "file 'missing/file.py' not found"),
         ("corridor", "unknown domain 'corridor'"),

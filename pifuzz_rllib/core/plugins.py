@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -50,12 +51,14 @@ def import_module(module: str, what: str) -> ModuleType:
         raise PifuzzError(f"{what}: cannot import {module!r}: {e}") from None
 
 
-def load_object(spec: str, what: str, example: str) -> object:
-    """The object named by ``spec`` (``MODULE:NAME``); ``PifuzzError`` naming ``what`` if it does not exist."""
+def load_object(spec: str, what: str, example: str, noun: str, valid: Callable[[object], bool] = bool) -> object:
+    """The ``noun`` (``callable``, ``class``) named by ``spec`` (``MODULE:NAME``); ``PifuzzError`` naming ``what``
+    if the module has no such name or ``valid`` refuses what it holds."""
     module, sep, name = spec.rpartition(":")
     if not sep or not module or not name:
         raise PifuzzError(f"{what} {spec!r}: expected MODULE:NAME or path/to/file.py:NAME, e.g. {example}")
     mod = import_module(module, f"{what} {spec!r}")
-    if not hasattr(mod, name):
-        raise PifuzzError(f"{what} {spec!r}: {module!r} has no {name!r}")
-    return getattr(mod, name)
+    obj = getattr(mod, name, None)
+    if obj is None or not valid(obj):
+        raise PifuzzError(f"{what} {spec!r}: {module!r} has no {noun} {name!r}")
+    return obj

@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.plugins import load_object
 
 Policy = Callable[[Any], Any]  # one observation -> one action
@@ -22,10 +21,7 @@ BatchPolicy = Callable[[np.ndarray], np.ndarray]  # a batch of observations -> t
 
 def load_callable(spec: str) -> Policy:
     """The callable named by ``module:function``; ``PifuzzError`` if there is none."""
-    fn = load_object(spec, "policy", "my_policies:greedy")
-    if not callable(fn):
-        raise PifuzzError(f"policy {spec!r}: {spec.rpartition(':')[2]!r} is not callable")
-    return fn
+    return load_object(spec, "policy", "my_policies:greedy", "callable", callable)
 
 
 def is_checkpoint(spec: str) -> bool:

@@ -96,7 +96,7 @@ def domain_class(name: str) -> type[Domain]:
     if name in _MODULES:
         return importlib.import_module(f"{__name__}.{_MODULES[name]}").DOMAIN
     if is_spec(name):
-        return _plugin(load_object(name, "domain", "my_envs.py:MyDomain"), name)
+        return _plugin(load_object(name, "domain", "my_envs.py:MyDomain", "class"), name)
     if name in _PLUGINS:
         return _PLUGINS[name][1]
     eps = _entry_points()
