@@ -75,3 +75,9 @@ def energy_pump(obs: np.ndarray) -> int:
     """A reference policy: torque in the direction the second joint turns (it reaches the line in about 80
     steps from Acrobot-v1's resets)."""
     return 2 if obs[5] > 0 else 0
+
+
+def stops_below_the_line(obs: np.ndarray) -> int:
+    """A policy with a planted bug: ``energy_pump``, except that it stops pumping when the goal line is lower
+    than Acrobot-v1's, so it fails from the relaxed states that ``energy_pump`` solves."""
+    return 1 if obs[6] < GoalLineAcrobot.goal_height else energy_pump(obs)
