@@ -71,7 +71,7 @@ def run_folders(paths: Iterable[str | Path]) -> list[Path]:
 
 
 def summarise(folder: Path) -> RunSummary:
-    run = load_config(folder / "config.yaml")
+    run = load_config(folder / "config.yaml", import_plugins=False)
     domain = run.domain.build()
     rows = read_train_log(folder / TRAIN_LOG, domain)
     if not rows:

@@ -13,7 +13,7 @@ import pytest
 from domain_plugins import Corridor
 
 from pifuzz_rllib.core import domains
-from pifuzz_rllib.core.config import FuzzConfig, load_config
+from pifuzz_rllib.core.config import FuzzConfig, RunConfig, load_config, to_yaml
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import fuzz
 from pifuzz_rllib.io.pool import pool_info, read_pool, write_pool
@@ -134,3 +134,24 @@ def test_a_relaxation_by_attribute_ends_with_its_episode():
     assert env.unwrapped.goal == 4 and d.snapshot(env)["goal"] == 4
     env.reset(seed=1)
     assert env.unwrapped.goal == 6 and d.snapshot(env)["goal"] == 6
+
+
+def test_a_config_read_from_a_data_file_never_imports_the_plugin_it_names(no_plugins, tmp_path):
+    plugin = tmp_path / "marked.py"
+    plugin.write_text(MARKING)
+    saved = tmp_path / "config.yaml"  # as in a checkpoint or a run folder
+    saved.write_text(f"domain: {{name: {plugin}:Marked}}\nfuzz: {{pairs: 2, ct: 0, fmb: 3}}\n")
+    with pytest.raises(PifuzzError, match="names the plugin domain .*marked.py:Marked, which pifuzz imports only"):
+        load_config(saved, import_plugins=False)
+    assert not (tmp_path / "imported").exists()
+    named = load_config(saved)  # the user's own config: imported
+    assert (tmp_path / "imported").exists()
+    assert load_config(saved, import_plugins=False).domain == named.domain
+    del sys.modules["marked"]
+
+
+def test_a_run_config_records_a_plugin_file_by_its_absolute_path(no_plugins, monkeypatch):
+    monkeypatch.chdir(PLUGINS.parent.parent)
+    raw = {"domain": {"name": "tests/domain_plugins.py:Corridor"}, "fuzz": {"pairs": 2, "ct": 0, "fmb": 3}}
+    written = to_yaml(RunConfig.model_validate(raw))
+    assert f"name: {PLUGINS}:Corridor" in written

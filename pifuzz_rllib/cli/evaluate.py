@@ -68,7 +68,7 @@ def _scored_policy(args: argparse.Namespace):
     if args.config:
         config = load_config(args.config)
     elif (spec / CONFIG).is_file():
-        config = load_config(spec / CONFIG)
+        config = load_config(spec / CONFIG, import_plugins=False)
     else:
         raise PifuzzError(f"{args.policy}: names no run config of its own; pass --config (e.g. --config lunar-lander)")
     policy = str(spec) if spec.exists() else args.policy

@@ -13,7 +13,9 @@ from pifuzz_rllib.cli.common import FLAGS, TRUST_HELP, output_file, output_folde
 def _test(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
+    from pifuzz_rllib.core import domains
     from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.errors import PifuzzError
     from pifuzz_rllib.core.oracle import probe_policy
     from pifuzz_rllib.core.policies import batched
     from pifuzz_rllib.distributed.oracle_workers import Oracle, TestIncomplete
@@ -40,6 +42,8 @@ def _test(args: argparse.Namespace) -> None:
         pool = read_pool(args.pool, expect=config.domain.build())
     else:  # the oracle section of the shipped config of the pool's domain (whatever the pool's domain options)
         pool = read_pool(args.pool)
+        if domains.import_spec(pool.domain) is not None:
+            raise PifuzzError(f"{args.pool}: a pool of the plugin domain {pool.domain.name!r}: pass its --config")
         config = load_config(pool.domain.name, FLAGS, **given)
     oracle_config = config.oracle
     settings = oracle_config.settings(config.seed)

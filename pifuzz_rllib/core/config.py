@@ -36,9 +36,14 @@ class DomainConfig(_Strict):
 
     @pydantic.field_validator("name")
     @classmethod
-    def _known(cls, name: str) -> str:
+    def _known(cls, name: str, info: pydantic.ValidationInfo) -> str:
+        """A plugin is imported only from a config the user gives (context ``import_plugins``, default true),
+        not from one read out of a data file (a checkpoint's or a run folder's ``config.yaml``)."""
         try:
-            domains.domain_class(name)
+            if domains.is_spec(name) and not (info.context or {}).get("import_plugins", True):
+                domains.named_class(name, "the config")
+            else:
+                domains.domain_class(name)
         except PifuzzError as e:
             raise ValueError(str(e)) from None
         return name
@@ -253,11 +258,15 @@ def _merge(base: dict, top: dict) -> dict:
     return out
 
 
-def load_config(path: str | Path, flags: dict[str, str] | None = None, **overrides: Any) -> RunConfig:
+def load_config(
+    path: str | Path, flags: dict[str, str] | None = None, *, import_plugins: bool = True, **overrides: Any
+) -> RunConfig:
     """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
     ``{"fuzz.pairs": 10}``. ``flags`` names where an override came from (``{"oracle.runs": "--runs"}``): an error
     in an overridden value names the flag, not the file. A config may start from another with ``base:
-    NAME_OR_PATH`` (a relative path is relative to the config's folder) and change some of its keys."""
+    NAME_OR_PATH`` (a relative path is relative to the config's folder) and change some of its keys. With
+    ``import_plugins=False`` (a config read out of a data file) a plugin domain it names must have been named by
+    the user already (``domains.named_class``): reading it imports nothing."""
     raw = _read_raw(path)
     for dotted, value in overrides.items():
         node = raw
@@ -268,7 +277,7 @@ def load_config(path: str | Path, flags: dict[str, str] | None = None, **overrid
                 raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
         node[leaf] = value
     names = {k: v for k, v in (flags or {}).items() if k in overrides}
-    return validate(RunConfig, raw, str(path), names)
+    return validate(RunConfig, raw, str(path), names, {"import_plugins": import_plugins})
 
 
 def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:
@@ -283,11 +292,13 @@ def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:
     return None
 
 
-def validate(model: type[BaseModel], raw: dict, where: str, flags: dict[str, str] | None = None):
-    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key (or, for a key in
-    ``flags``, the command-line flag that set it)."""
+def validate(
+    model: type[BaseModel], raw: dict, where: str, flags: dict[str, str] | None = None, context: dict | None = None
+):
+    """``model`` from ``raw`` (validated with ``context``), or a one-line ``PifuzzError`` naming ``where`` and the
+    key (or, for a key in ``flags``, the command-line flag that set it)."""
     try:
-        return model.model_validate(raw)
+        return model.model_validate(raw, context=context)
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
@@ -299,5 +310,10 @@ def validate(model: type[BaseModel], raw: dict, where: str, flags: dict[str, str
 
 
 def to_yaml(config: RunConfig) -> str:
-    """The fully resolved config, as written next to a run's outputs."""
-    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+    """The fully resolved config, as written next to a run's outputs (a plugin file by its absolute path, so the
+    config names it from any folder)."""
+    raw = config.model_dump(mode="json")
+    module, _, cls = raw["domain"]["name"].rpartition(":")
+    if is_file_module(module):
+        raw["domain"]["name"] = f"{Path(module).resolve()}:{cls}"
+    return yaml.safe_dump(raw, sort_keys=False)

@@ -205,7 +205,7 @@ def policy_template(run: RunConfig, domain: Domain) -> PolicySnapshot:
 def read_run_policy(ckpt: Path) -> PolicySnapshot:
     """The policy of a ``pifuzz train`` checkpoint, from its typed rows and the run's config (nothing is
     unpickled)."""
-    run = load_config(ckpt / CONFIG)
+    run = load_config(ckpt / CONFIG, import_plugins=False)
     domain, path = run.domain.build(), ckpt / POLICY_IN_CHECKPOINT
     _, arrays = read_tensors(path, POLICY_KIND, domain)
     return snapshot_from_arrays(policy_template(run, domain), arrays, str(path))

@@ -24,12 +24,13 @@ from __future__ import annotations
 import importlib
 import sys
 from importlib import metadata
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 from pifuzz_rllib.core.domains.base import Domain, StateRecord
 from pifuzz_rllib.core.errors import NotRelaxable, PifuzzError
-from pifuzz_rllib.core.plugins import load_object
+from pifuzz_rllib.core.plugins import is_file_module, load_object
 
 _MODULES = {
     "goto-object": "goto_object",
@@ -53,6 +54,7 @@ __all__ = [
     "get",
     "import_spec",
     "is_spec",
+    "named_class",
     "names",
     "plugin_modules",
     "recorded_class",
@@ -127,6 +129,31 @@ def recorded_class(name: str, spec: str | None, where: str) -> type[Domain]:
         raise PifuzzError(f"{where} of unknown domain {name!r}")
     raise PifuzzError(
         f"{where} of plugin domain {name!r} ({spec}), which pifuzz imports only when you name it: pass a --config "
+        f"whose domain.name is {spec} (this runs that code), or install it under the entry points {ENTRY_POINTS}"
+    )
+
+
+def _same_spec(a: str, b: str) -> bool:
+    """Whether two specs name the same class (a file by its resolved path)."""
+    (ma, _, ca), (mb, _, cb) = a.rpartition(":"), b.rpartition(":")
+    if ca != cb:
+        return False
+    if is_file_module(ma) and is_file_module(mb):
+        return Path(ma).resolve() == Path(mb).resolve()
+    return ma == mb
+
+
+def named_class(spec: str, where: str) -> type[Domain]:
+    """The plugin class that ``spec``, read from a data file (``where``), names, if the user has named it in this
+    process or an installed entry point registers it; imports nothing. ``PifuzzError`` otherwise."""
+    for named, cls in _PLUGINS.values():
+        if _same_spec(named, spec):
+            return cls
+    for ep in _entry_points().values():
+        if ep.value == spec:
+            return domain_class(ep.name)
+    raise PifuzzError(
+        f"{where} names the plugin domain {spec}, which pifuzz imports only when you name it: pass a --config "
         f"whose domain.name is {spec} (this runs that code), or install it under the entry points {ENTRY_POINTS}"
     )
 
