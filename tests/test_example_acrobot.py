@@ -31,3 +31,9 @@ def test_fuzz_then_test_on_the_example_finds_the_planted_bug(ray_session, capsys
         )
         assert sum(pq.read_table(results).column("bug").to_pylist()) == bugs, policy
     assert "6 pairs, 6 bugs (return verdict)" in capsys.readouterr().out
+
+
+def test_the_walkthrough_shows_the_example_as_it_is():
+    doc = (EXAMPLE.parent.parent / "docs" / "your-domain.md").read_text()
+    for name in ("acrobot.py", "acrobot.yaml"):
+        assert (EXAMPLE / name).read_text() in doc, f"docs/your-domain.md shows another {name}"

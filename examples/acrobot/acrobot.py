@@ -5,9 +5,9 @@ above the pivot; here it is an attribute of the env, ``goal_height``, and the la
 so a policy sees where it is.
 
 Relaxation: the goal line of s is lowered to U(``lowest_goal``, its height), the links are not moved. Easier:
-the tip starts below the line and moves continuously, so any run that reaches the old line crosses the new one
-first; a run from s' under the same actions ends no later and with no lower return. A policy that does worse
-from s' reacts badly to a lower line it has never seen: a bug.
+the line is lower and the tip moves continuously, so a run that reaches the old line is above the new one at
+that step or earlier; under the same actions a run from s' ends no later and with no lower return. A policy
+that does worse from s' reacts badly to a lower line it has never seen: a bug.
 
 State: the env is fully determined by its reset seed and its actions (no torque noise), so ``ReplayDomain``
 snapshots and restores it; the goal line is the one field that a relaxation changes.
