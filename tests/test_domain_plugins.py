@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 from domain_plugins import Corridor
 
+from pifuzz_rllib.cli import main
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.config import FuzzConfig, RunConfig, load_config, to_yaml
 from pifuzz_rllib.core.errors import PifuzzError
@@ -155,3 +156,13 @@ def test_a_run_config_records_a_plugin_file_by_its_absolute_path(no_plugins, mon
     raw = {"domain": {"name": "tests/domain_plugins.py:Corridor"}, "fuzz": {"pairs": 2, "ct": 0, "fmb": 3}}
     written = to_yaml(RunConfig.model_validate(raw))
     assert f"name: {PLUGINS}:Corridor" in written
+
+
+def test_domain_names_a_plugin_for_commands_without_a_config(plugin_pool, capsys, tmp_path):
+    path, spec = plugin_pool
+    kept = tmp_path / "kept.parquet"
+    command = ["pool", "filter", str(path), "--solvable-by", "domain_plugins:right", "--out", str(kept)]
+    assert main(command) == 2
+    assert f"pass --domain {spec}" in capsys.readouterr().err and "marked" not in sys.modules
+    assert main([*command, "--domain", spec]) == 0
+    assert "kept 3 of 3 pairs" in capsys.readouterr().out

@@ -13,7 +13,7 @@ import os
 import sys
 
 from pifuzz_rllib.cli import domains, evaluate, fuzz, pool, results, testing, train
-from pifuzz_rllib.cli.common import DISK_ERRNOS, EXIT_BAD_INPUT, EXIT_INCOMPLETE
+from pifuzz_rllib.cli.common import DISK_ERRNOS, EXIT_BAD_INPUT, EXIT_INCOMPLETE, name_domains
 from pifuzz_rllib.core.errors import PifuzzError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INCOMPLETE", "main", "parser"]
@@ -31,6 +31,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = parser().parse_args(argv)
+        name_domains(getattr(args, "domain", None))
         args.run(args)
     except PifuzzError as e:
         print(f"pifuzz: error: {e}", file=sys.stderr)

@@ -42,6 +42,27 @@ TRUST_HELP = (
 )
 
 
+DOMAIN_HELP = (
+    "a plugin domain (MODULE:CLASS or path/to/file.py:CLASS) whose files to read: it is imported, which runs its "
+    "code; pifuzz never imports one that a file names (repeatable)"
+)
+
+
+def add_domain_option(p) -> None:
+    """``--domain PLUGIN``, for commands that read files of a plugin domain without a config naming it."""
+    p.add_argument("--domain", action="append", metavar="PLUGIN", help=DOMAIN_HELP)
+
+
+def name_domains(specs: list[str] | None) -> None:
+    """Import the plugin domains the user named with ``--domain``, so that files of theirs can be read."""
+    from pifuzz_rllib.core import domains
+
+    for spec in specs or []:
+        if not domains.is_spec(spec):
+            raise PifuzzError(f"--domain {spec!r}: expected MODULE:CLASS or path/to/file.py:CLASS")
+        domains.domain_class(spec)
+
+
 def set_options(options: dict) -> dict:
     """The config overrides the user gave: options left unset on the command line are dropped."""
     return {k: v for k, v in options.items() if v is not None}

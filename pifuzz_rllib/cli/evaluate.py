@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pifuzz_rllib.cli.common import TRUST_HELP, output_file, policy_source
+from pifuzz_rllib.cli.common import TRUST_HELP, add_domain_option, output_file, policy_source
 from pifuzz_rllib.core.errors import PifuzzError
 
 
@@ -115,6 +115,7 @@ def add_parsers(sub) -> None:
     y.add_argument("--fps", type=int, default=25, help="frames per second of the movie")
     y.add_argument("--out", required=True, help="output .gif, or .mp4 (through imageio's ffmpeg)")
     y.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
+    add_domain_option(y)
     y.set_defaults(run=_replay)
 
     c = sub.add_parser(
@@ -129,4 +130,5 @@ def add_parsers(sub) -> None:
     c.add_argument("--config", help="run config naming the domain (default: the checkpoint's own config.yaml)")
     c.add_argument("--stochastic", action="store_true", help="sample actions instead of the greedy action")
     c.add_argument("--trust-pickled-checkpoint", action="store_true", help=TRUST_HELP)
+    add_domain_option(c)
     c.set_defaults(run=_score)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from pifuzz_rllib.cli.common import output_file, policy_source
+from pifuzz_rllib.cli.common import add_domain_option, output_file, policy_source
 from pifuzz_rllib.core.errors import PifuzzError
 
 
@@ -82,4 +82,5 @@ def add_parsers(sub) -> None:
     filt.add_argument("--solvable-runs", type=int, metavar="M", help="runs per state (default: the pool's setting)")
     filt.add_argument("--out", required=True, help="output Parquet file (refused if it exists, unless --force)")
     filt.add_argument("--force", action="store_true", help="replace an existing --out")
+    add_domain_option(filt)
     filt.set_defaults(run=_pool_filter)

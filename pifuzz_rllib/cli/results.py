@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pifuzz_rllib.cli.common import FIGURE_FORMATS, output_folder
+from pifuzz_rllib.cli.common import FIGURE_FORMATS, add_domain_option, output_folder
 from pifuzz_rllib.core.errors import PifuzzError
 
 
@@ -53,6 +53,7 @@ def add_parsers(sub) -> None:
     """``summary`` and ``results``."""
     s = sub.add_parser("summary", help="a table of training runs (and the paper's Fig. 1 and Fig. 2)")
     s.add_argument("runs", nargs="+", help="run folders (pifuzz train --out), or sweep folders holding them")
+    add_domain_option(s)
     s.add_argument(
         "--figure",
         help="write Fig. 1 (mean bugs per policy per expected-reward interval) and "

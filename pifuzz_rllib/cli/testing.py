@@ -7,7 +7,15 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from pifuzz_rllib.cli.common import FLAGS, TRUST_HELP, output_file, output_folder, policy_source, set_options
+from pifuzz_rllib.cli.common import (
+    FLAGS,
+    TRUST_HELP,
+    add_domain_option,
+    output_file,
+    output_folder,
+    policy_source,
+    set_options,
+)
 
 
 def _test(args: argparse.Namespace) -> None:
@@ -173,5 +181,6 @@ def add_parsers(sub) -> None:
         metavar="DIR",
         help="also write DIR/report.md: the counts and the worst bugs, each with a GIF of its runs from s and s'",
     )
+    add_domain_option(t)
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(run=_test)

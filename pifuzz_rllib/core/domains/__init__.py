@@ -128,8 +128,8 @@ def recorded_class(name: str, spec: str | None, where: str) -> type[Domain]:
     if spec is None:
         raise PifuzzError(f"{where} of unknown domain {name!r}")
     raise PifuzzError(
-        f"{where} of plugin domain {name!r} ({spec}), which pifuzz imports only when you name it: pass a --config "
-        f"whose domain.name is {spec} (this runs that code), or install it under the entry points {ENTRY_POINTS}"
+        f"{where} of plugin domain {name!r} ({spec}), which pifuzz imports only when you name it: pass --domain "
+        f"{spec} or a --config naming it (either runs that code), or install it under the entry points {ENTRY_POINTS}"
     )
 
 
@@ -153,8 +153,8 @@ def named_class(spec: str, where: str) -> type[Domain]:
         if ep.value == spec:
             return domain_class(ep.name)
     raise PifuzzError(
-        f"{where} names the plugin domain {spec}, which pifuzz imports only when you name it: pass a --config "
-        f"whose domain.name is {spec} (this runs that code), or install it under the entry points {ENTRY_POINTS}"
+        f"{where} names the plugin domain {spec}, which pifuzz imports only when you name it: pass --domain "
+        f"{spec} or a --config naming it (either runs that code), or install it under the entry points {ENTRY_POINTS}"
     )
 
 
