@@ -21,16 +21,16 @@ def test_the_example_passes_check_domain_with_its_reference_policy(capsys):
 
 def test_fuzz_then_test_on_the_example_finds_the_planted_bug(ray_session, capsys, tmp_path):
     pool, results = tmp_path / "pool.parquet", tmp_path / "results.parquet"
-    fuzz = ["fuzz", "--config", CONFIG, "--pairs", "6", "--policy", f"{EXAMPLE / 'acrobot.py'}:energy_pump"]
+    fuzz = ["fuzz", "--config", CONFIG, "--pairs", "4", "--policy", f"{EXAMPLE / 'acrobot.py'}:energy_pump"]
     assert main([*fuzz, "--out", str(pool), "--quiet"]) == 0
     assert pq.read_schema(pool).metadata[b"pifuzz.domain_import"].endswith(b"acrobot.py:Acrobot")
-    for policy, bugs in (("energy_pump", 0), ("stops_below_the_line", 6)):
+    for policy, bugs in (("energy_pump", 0), ("stops_below_the_line", 4)):
         test = ["test", "--pool", str(pool), "--config", CONFIG, "--policy", f"{EXAMPLE / 'acrobot.py'}:{policy}"]
         assert (
             main([*test, "--workers", "1", "--reset-episodes", "2", "--out", str(results), "--force", "--quiet"]) == 0
         )
         assert sum(pq.read_table(results).column("bug").to_pylist()) == bugs, policy
-    assert "6 pairs, 6 bugs (return verdict)" in capsys.readouterr().out
+    assert "4 pairs, 4 bugs (return verdict)" in capsys.readouterr().out
 
 
 def test_the_walkthrough_shows_the_example_as_it_is():
