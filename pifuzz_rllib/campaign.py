@@ -90,7 +90,7 @@ def run_state(study_dir: Path, study: Study, work: Path, planned: PlannedRun) ->
     out = work / planned.folder
     if not (out / TRAIN_LOG).exists() and latest_checkpoint(out) is None:
         return RunState(planned, "not started")
-    config = load_config(out / CONFIG)
+    config = load_config(out / CONFIG, import_plugins=False)
     rows = read_train_log(out / TRAIN_LOG, config.domain.build()) if (out / TRAIN_LOG).exists() else []
     ckpt = latest_checkpoint(out)
     return RunState(
@@ -313,7 +313,7 @@ class StudyRunner:
 
     def _finished(self, planned: PlannedRun) -> bool:
         out = self.work / planned.folder
-        config = load_config(out / CONFIG)
+        config = load_config(out / CONFIG, import_plugins=False)
         rows = read_train_log(out / TRAIN_LOG, config.domain.build())
         return bool(rows) and rows[-1]["iteration"] == config.train.iterations
 

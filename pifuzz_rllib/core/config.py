@@ -6,6 +6,7 @@ Unknown keys and out-of-range values are errors that name the file and key.
 from __future__ import annotations
 
 import dataclasses
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -17,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.oracle import OracleSettings
+from pifuzz_rllib.core.plugins import is_file_module
 
 SHIPPED = "pifuzz_rllib.configs"  # configs/ at the top of the repository, shipped as this package's data
 
@@ -26,14 +28,24 @@ class _Strict(BaseModel):
 
 
 class DomainConfig(_Strict):
-    name: str = Field(description="registered domain name, see `pifuzz_rllib.core.domains.names()`")
+    name: str = Field(
+        description="registered domain name (see `pifuzz_rllib.core.domains.names()`), or a plugin: MODULE:CLASS or "
+        "path/to/file.py:CLASS (relative to the config's folder), which is imported (docs/your-domain.md)"
+    )
     options: dict[str, Any] = Field(default_factory=dict, description="the domain's dataclass fields")
 
     @pydantic.field_validator("name")
     @classmethod
-    def _known(cls, name: str) -> str:
-        if name not in domains.names():
-            raise ValueError(f"unknown domain {name!r}; known domains: {', '.join(domains.names())}")
+    def _known(cls, name: str, info: pydantic.ValidationInfo) -> str:
+        """A plugin is imported only from a config the user gives (context ``import_plugins``, default true),
+        not from one read out of a data file (a checkpoint's or a run folder's ``config.yaml``)."""
+        try:
+            if domains.is_spec(name) and not (info.context or {}).get("import_plugins", True):
+                domains.named_class(name, "the config")
+            else:
+                domains.domain_class(name)
+        except PifuzzError as e:
+            raise ValueError(str(e)) from None
         return name
 
     @pydantic.model_validator(mode="after")
@@ -216,6 +228,7 @@ def _read_raw(path: str | Path, seen: tuple[str, ...] = ()) -> dict:
         raise PifuzzError(f"{path}: not valid YAML{at}") from None
     if not isinstance(raw, dict):
         raise PifuzzError(f"{path}: a config must be a YAML mapping")
+    _plugin_near(raw, path)
     if "base" not in raw:
         return raw
     base, seen = raw.pop("base"), (*seen, str(Path(path).resolve()))
@@ -226,6 +239,17 @@ def _read_raw(path: str | Path, seen: tuple[str, ...] = ()) -> dict:
     return _merge(_read_raw(spec, seen), raw)
 
 
+def _plugin_near(raw: dict, path: str | Path) -> None:
+    """Make a ``domain.name`` that names a plugin file (``file.py:CLASS``) relative to the config's folder."""
+    domain = raw.get("domain")
+    name = domain.get("name") if isinstance(domain, dict) else None
+    if not (isinstance(name, str) and Path(path).is_file() and domains.is_spec(name)):
+        return
+    module, _, cls = name.rpartition(":")
+    if is_file_module(module) and not Path(module).is_absolute():
+        domain["name"] = f"{os.path.normpath(Path(path).parent / module)}:{cls}"
+
+
 def _merge(base: dict, top: dict) -> dict:
     """``top`` over ``base``: mappings merge key by key, anything else replaces."""
     out = dict(base)
@@ -234,11 +258,15 @@ def _merge(base: dict, top: dict) -> dict:
     return out
 
 
-def load_config(path: str | Path, flags: dict[str, str] | None = None, **overrides: Any) -> RunConfig:
+def load_config(
+    path: str | Path, flags: dict[str, str] | None = None, *, import_plugins: bool = True, **overrides: Any
+) -> RunConfig:
     """Read and validate a run config (a path, or a shipped config's name); ``overrides`` are dotted keys, e.g.
     ``{"fuzz.pairs": 10}``. ``flags`` names where an override came from (``{"oracle.runs": "--runs"}``): an error
     in an overridden value names the flag, not the file. A config may start from another with ``base:
-    NAME_OR_PATH`` (a relative path is relative to the config's folder) and change some of its keys."""
+    NAME_OR_PATH`` (a relative path is relative to the config's folder) and change some of its keys. With
+    ``import_plugins=False`` (a config read out of a data file) a plugin domain it names must have been named by
+    the user already (``domains.named_class``): reading it imports nothing."""
     raw = _read_raw(path)
     for dotted, value in overrides.items():
         node = raw
@@ -249,7 +277,7 @@ def load_config(path: str | Path, flags: dict[str, str] | None = None, **overrid
                 raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
         node[leaf] = value
     names = {k: v for k, v in (flags or {}).items() if k in overrides}
-    return validate(RunConfig, raw, str(path), names)
+    return validate(RunConfig, raw, str(path), names, {"import_plugins": import_plugins})
 
 
 def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:
@@ -264,11 +292,13 @@ def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:
     return None
 
 
-def validate(model: type[BaseModel], raw: dict, where: str, flags: dict[str, str] | None = None):
-    """``model`` from ``raw``, or a one-line ``PifuzzError`` naming ``where`` and the key (or, for a key in
-    ``flags``, the command-line flag that set it)."""
+def validate(
+    model: type[BaseModel], raw: dict, where: str, flags: dict[str, str] | None = None, context: dict | None = None
+):
+    """``model`` from ``raw`` (validated with ``context``), or a one-line ``PifuzzError`` naming ``where`` and the
+    key (or, for a key in ``flags``, the command-line flag that set it)."""
     try:
-        return model.model_validate(raw)
+        return model.model_validate(raw, context=context)
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         got = f" (got {err['input']!r})" if "input" in err and not isinstance(err["input"], dict) else ""
@@ -280,5 +310,10 @@ def validate(model: type[BaseModel], raw: dict, where: str, flags: dict[str, str
 
 
 def to_yaml(config: RunConfig) -> str:
-    """The fully resolved config, as written next to a run's outputs."""
-    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+    """The fully resolved config, as written next to a run's outputs (a plugin file by its absolute path, so the
+    config names it from any folder)."""
+    raw = config.model_dump(mode="json")
+    module, _, cls = raw["domain"]["name"].rpartition(":")
+    if is_file_module(module):
+        raw["domain"]["name"] = f"{Path(module).resolve()}:{cls}"
+    return yaml.safe_dump(raw, sort_keys=False)
