@@ -46,4 +46,14 @@ plan:
   mode: control
   seed: 2
   verdict: return
-runs: []
+runs:
+- folder: standard-seed0
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 0 --verdict
+    return --pool pool.parquet --out standard-seed0 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 881.2
+  load:
+  - 5.77
+  - 27.19
+  segments: 1
