@@ -57,3 +57,13 @@ runs:
   - 5.77
   - 27.19
   segments: 1
+- folder: guided-seed0
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 0 --verdict
+    return --pool pool.parquet --out guided-seed0 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 886.3
+  load:
+  - 5.77
+  - 27.19
+  segments: 1
