@@ -67,3 +67,13 @@ runs:
   - 5.77
   - 27.19
   segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 1 --verdict
+    return --pool pool.parquet --out standard-seed1 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 943.3
+  load:
+  - 15.5
+  - 32.19
+  segments: 1
