@@ -77,3 +77,13 @@ runs:
   - 15.5
   - 32.19
   segments: 1
+- folder: control-seed0
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 0 --verdict
+    return --pool pool.parquet --out control-seed0 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 1006.9
+  load:
+  - 13.57
+  - 32.19
+  segments: 1
