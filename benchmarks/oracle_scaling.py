@@ -15,7 +15,8 @@ Each is timed on its second test (warm workers, as in training). Printed: pair-t
 ratios (b)/(a) and (c)/(a), the slowest shard against the mean (imbalance), the bytes a test moves (D once
 per worker, the policy once per test, the results back) and the driver's gather time (from the moment every
 shard is done to the assembled result). Then a projection to 8, 16 and 64 workers on a pool of
-``--project-pairs`` pairs from those costs: a model, not a measurement.
+``--project-pairs`` pairs from those costs, with pairs dealt as the test runs (as ``Oracle`` does) and, for
+comparison, with fixed interleaved shards: a model, not a measurement.
 
 The policy is Gymnasium's lunar-lander heuristic (a Python callable), or an RLlib checkpoint. The bytes of
 the weights a training run sends per test are those of the lunar-lander config's PPO module (built, not
@@ -35,7 +36,7 @@ from provenance import write_json
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.oracle import OracleSettings
 from pifuzz_rllib.distributed.loopback import LoopbackCluster
-from pifuzz_rllib.distributed.oracle_workers import Oracle
+from pifuzz_rllib.distributed.oracle_workers import Oracle, chunks
 from pifuzz_rllib.examples import heuristics
 from pifuzz_rllib.io.pool import read_pool
 from pifuzz_rllib.rllib.policy import load_checkpoint
@@ -60,7 +61,6 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
         gather = time.perf_counter() - done
     finally:
         oracle.shutdown()
-    shards = [len(result.results[i::workers]) for i in range(workers)]
     return {
         "seconds": result.seconds,
         "pairs_per_s": len(result.results) / result.seconds,
@@ -70,20 +70,24 @@ def timed_test(pool, policy, settings, resources, workers) -> dict:
         "max_pair_steps": max(r.env_steps for r in result.results),
         "pair_steps": [r.env_steps for r in result.results],
         "results_bytes": nbytes(result.results),
-        "shards": shards,
+        "worker_seconds": result.worker_seconds,
     }
 
 
-def projection(a: dict, pool_bytes: int, weights_bytes: int, pairs: int, scale: float, workers: int) -> dict:
+def projection(
+    a: dict, pool_bytes: int, weights_bytes: int, pairs: int, scale: float, workers: int, dealt: bool = True
+) -> dict:
     """A model of a test of ``scale`` times (a)'s pool on ``workers`` workers, one per core, from (a)'s costs:
-    the work divides as the shards' env steps do (the largest shard decides), until a shard is down to its
-    slowest pair (at (a)'s cost per env step); the driver's gather grows with the pool, not the workers."""
+    the work divides as the workers' env steps do (the busiest worker decides), until a worker is down to
+    its slowest pair (at (a)'s cost per env step); the driver's gather grows with the pool, not the workers.
+    ``dealt``: pairs dealt as the test runs (``Oracle``), else fixed interleaved shards (as before)."""
     work = (a["seconds"] - a["gather_s"]) * scale  # one worker's compute for the whole pool
     longest = a["max_pair_steps"] * (a["seconds"] - a["gather_s"]) / a["env_steps"]
-    skew = imbalance(a["pair_steps"], round(pairs * scale), workers)
+    skew = imbalance(a["pair_steps"], round(pairs * scale), workers, dealt)
     seconds = max(work / workers * skew, longest) + a["gather_s"] * scale
     return {
         "workers": workers,
+        "dealt": dealt,
         "pairs_per_worker": pairs * scale / workers,
         "pairs_per_s": pairs * scale / seconds,
         "speed_up": work / seconds,
@@ -93,13 +97,20 @@ def projection(a: dict, pool_bytes: int, weights_bytes: int, pairs: int, scale: 
     }
 
 
-def imbalance(pair_steps: list[int], pairs: int, workers: int) -> float:
-    """The largest shard's env steps over the mean shard's, for ``pairs`` pairs in ``workers`` interleaved
-    shards, as ``Oracle.submit`` deals them: the measured pairs themselves, or for more pairs a resample of
-    their steps. ``workers`` / imbalance bounds the speed-up, however free the cores."""
+def imbalance(pair_steps: list[int], pairs: int, workers: int, dealt: bool = True) -> float:
+    """The busiest worker's env steps over the mean worker's, for ``pairs`` pairs: the measured pairs
+    themselves, or for more pairs a resample of their steps. ``dealt``: in ``chunks`` as ``Oracle`` deals
+    them, each to the worker that is free first; else in ``workers`` fixed interleaved shards.
+    ``workers`` / imbalance bounds the speed-up, however free the cores."""
     steps = pair_steps if pairs == len(pair_steps) else np.random.default_rng(0).choice(pair_steps, pairs).tolist()
-    shards = [sum(steps[i::workers]) for i in range(workers)]
-    return max(shards) / (sum(shards) / workers)
+    if not dealt:
+        loads = [sum(steps[i::workers]) for i in range(workers)]
+    else:
+        loads = [0] * workers
+        for chunk in chunks(list(range(pairs)), workers):
+            free = loads.index(min(loads))
+            loads[free] += sum(steps[i] for i in chunk)
+    return max(loads) / (sum(loads) / workers)
 
 
 def weights_bytes() -> int:
@@ -175,15 +186,19 @@ def main() -> None:
     print(f"config's PPO weights: {weights}) to each node, the results {a['results_bytes']} back to the driver\n")
     scale = args.project_pairs / len(pool)
     print(f"Projection to {args.project_pairs} pairs (a model from (a)'s costs, one worker per core; not measured):\n")
-    two = imbalance(a["pair_steps"], len(pool), 2)
-    print(f"2 shards of this pool: the larger has {two:.3f} x the mean's env steps (speed-up bound {2 / two:.2f})\n")
-    print("| workers | pairs per worker | largest shard / mean | pair-tests/s | speed-up | D moved once | per test |")
-    print("|---|---|---|---|---|---|---|")
-    projected = [projection(a, pool_bytes, weights, len(pool), scale, k) for k in (8, 16, 64)]
+    for dealt, how in ((False, "2 fixed shards"), (True, "2 workers, pairs dealt as the test runs")):
+        two = imbalance(a["pair_steps"], len(pool), 2, dealt)
+        print(f"{how} on this pool: the busier has {two:.3f} x the mean's env steps (speed-up bound {2 / two:.2f})")
+    print()
+    print(
+        "| workers | pairs | pairs per worker | busiest worker / mean | pair-tests/s | speed-up | D moved once "
+        "| per test |\n|---|---|---|---|---|---|---|---|"
+    )
+    projected = [projection(a, pool_bytes, weights, len(pool), scale, k, d) for k in (8, 16, 64) for d in (False, True)]
     for q in projected:
         print(
-            f"| {q['workers']} | {q['pairs_per_worker']:.1f} | {q['imbalance']:.3f} | {q['pairs_per_s']:.1f} "
-            f"| {q['speed_up']:.1f} "
+            f"| {q['workers']} | {'dealt as the test runs' if q['dealt'] else 'fixed shards'} "
+            f"| {q['pairs_per_worker']:.1f} | {q['imbalance']:.3f} | {q['pairs_per_s']:.1f} | {q['speed_up']:.1f} "
             f"| {q['first_test_bytes'] / 1e6:.1f} MB | {q['bytes_per_test'] / 1e6:.2f} MB |"
         )
     write_json(

@@ -1,10 +1,12 @@
 """Oracle speed on lunar-lander, side by side in one run.
 
     python benchmarks/oracle_speed.py [--pool lunar-200.parquet] [--pairs 200] [--runs 5]
+        [--policy pifuzz_rllib.examples.heuristics:lunar_lander]
 
 Policy: an RLlib PPO RLModule of the default size (MLP 256x256), greedy,
 trained for 40 iterations of 4000 steps (about 2 minutes here; return about
-200), or loaded with ``--checkpoint``. An untrained policy crashes within a
+200), or loaded with ``--checkpoint``, or a plain callable (``--policy
+MODULE:FUNCTION``, e.g. Gymnasium's lunar-lander heuristic). An untrained policy crashes within a
 few steps, so its episodes are shorter than the replay that restores their
 start state, and it measures the restore, not the oracle. Measured on the
 same pool and machine, one after the other:
@@ -13,12 +15,16 @@ same pool and machine, one after the other:
     forward pass per step, all N runs of every pair;
 (b) this oracle (batched lockstep episodes, early exit) on 1 Ray worker;
 (c) the same on 2 Ray workers;
-(d) raw env steps per second with random actions and no policy: the ceiling.
+(d) raw env steps per second with random actions and no policy: the ceiling;
+(e) the time of one policy call on 16 observations.
 
-It prints the ratios (b)/(a), (c)/(b) and the oracle's env steps per second
+It prints the ratios (b)/(a), (c)/(b), the longest worker's time against the
+mean worker's in (c) (where the code records it), and the oracle's env steps per second
 against (d), and checks that (a), (b) and (c) give the same verdicts. (b)
 and (c) are timed on their second test, with warm workers, as in training,
-where the workers and their envs persist from test to test.
+where the workers and their envs persist from test to test. To compare two
+commits side by side, run this script from one checkout with ``PYTHONPATH``
+set to each in turn, interleaved (the script only uses what both have).
 Without ``--pool`` it first fuzzes a pool of ``--pairs`` pairs (a few minutes).
 """
 
@@ -42,7 +48,7 @@ from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
 from pifuzz_rllib.distributed.oracle_workers import Oracle
 from pifuzz_rllib.distributed.session import start_ray
 from pifuzz_rllib.io.pool import read_pool, write_pool
-from pifuzz_rllib.rllib.policy import build_policy, load_checkpoint, snapshot_from_algorithm
+from pifuzz_rllib.rllib.policy import load_checkpoint, policy_template, resolve, snapshot_from_algorithm
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -110,12 +116,29 @@ def raw_steps_per_second(domain, seconds: float = 10.0) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def policy_call_us(policy, obs, seconds: float = 3.0) -> float:
+    """(e): microseconds per call of ``policy`` on the batch ``obs``."""
+    obs = np.asarray(obs, dtype=np.float32)
+    policy(obs)
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        policy(obs)
+        calls += 1
+    return 1e6 * (time.perf_counter() - start) / calls
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--pool", help="a lunar-lander pool (default: fuzz one)")
     p.add_argument("--pairs", type=int, default=200)
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--checkpoint", help="an RLlib lunar-lander checkpoint (default: train PPO briefly)")
+    p.add_argument("--policy", help="MODULE:FUNCTION, a plain callable obs -> action, instead of PPO")
+    p.add_argument(
+        "--fresh-config",
+        help="instead of PPO: this config's RLlib module with fresh weights (no training; it crashes early, so "
+        "it measures the restores and the policy calls more than the episodes)",
+    )
     p.add_argument("--json", help="also write the results, with commit, machine and date, to this file")
     args = p.parse_args()
 
@@ -131,26 +154,34 @@ def main() -> None:
         print(f"fuzzed {len(pool)} pairs -> {path}")
     settings = OracleSettings(runs=args.runs, seed=0)
     env = domain.make_env()
-    if args.checkpoint:
-        snapshot = load_checkpoint(args.checkpoint, env.observation_space, env.action_space)
+    if args.policy:
+        source = args.policy
+    elif args.fresh_config:
+        source = policy_template(load_config(args.fresh_config), domain)
+    elif args.checkpoint:
+        source = load_checkpoint(args.checkpoint, env.observation_space, env.action_space)
     else:
-        snapshot = trained_ppo_snapshot(domain)
+        source = trained_ppo_snapshot(domain)
 
     torch.set_num_threads(1)
-    policy = build_policy(snapshot, env.action_space)
+    policy = resolve(source, env.observation_space, env.action_space)
     start = time.perf_counter()
     verdicts_a, steps_a = sequential_oracle(domain, pool, policy, settings)
     t_a = time.perf_counter() - start
 
-    timed, timed_runs = {}, {}
+    timed, timed_runs, spread = {}, {}, None
     for k in (1, 2):
         oracle = Oracle(pool, workers=k)
-        oracle.test(snapshot, settings)  # warm-up: workers build their envs and policy once
-        result = oracle.test(snapshot, settings)
+        oracle.test(source, settings)  # warm-up: workers build their envs and policy once
+        result = oracle.test(source, settings)
         timed[k] = (result.seconds, result.env_steps, [r.bug for r in result.results])
         timed_runs[k] = [r.runs for r in result.results]
+        worker_seconds = getattr(result, "worker_seconds", None)  # recorded since pairs are dealt as tests run
+        if k == 2 and worker_seconds:
+            spread = max(worker_seconds) / (sum(worker_seconds) / len(worker_seconds))
         oracle.shutdown()
     raw = raw_steps_per_second(domain)
+    call_us = policy_call_us(policy, pool.obs[:16])
 
     (t_b, steps_b, verdicts_b), (t_c, _, verdicts_c) = timed[1], timed[2]
     runs_b = timed_runs[1]
@@ -162,8 +193,11 @@ def main() -> None:
     print(f"| (b) batched + early exit, 1 worker | {t_b:.1f} s, {steps_b / t_b:.0f} env steps/s |")
     print(f"| (c) batched + early exit, 2 workers | {t_c:.1f} s |")
     print(f"| (d) raw env, random actions, 1 core | {raw:.0f} env steps/s |")
+    print(f"| (e) one policy call on 16 observations, in this process | {call_us:.0f} µs |")
     print(f"| (b)/(a) speed-up | {t_a / t_b:.2f} |")
     print(f"| (c)/(b) speed-up | {t_b / t_c:.2f} |")
+    if spread is not None:
+        print(f"| (c) longest worker / mean worker | {spread:.3f} |")
     print(f"| (b) env steps/s against (d) | {100 * steps_b / t_b / raw:.0f}% |")
     print(
         f"| (b) steps replayed to restore start states | {replayed} (episodes: {steps_b}); "
@@ -185,6 +219,9 @@ def main() -> None:
         episode_steps=steps_b,
         replayed_steps=replayed,
         identical=verdicts_a == verdicts_b == verdicts_c,
+        policy=args.policy or args.checkpoint or args.fresh_config or "PPO trained here",
+        policy_call_us=call_us,
+        two_workers_longest_over_mean=spread,
     )
 
 

@@ -231,3 +231,21 @@ def test_early_exit_gives_the_same_verdicts_on_every_domain(name):
     assert [r.verdicts for r in early] == [r.verdicts for r in full]
     assert [r.returns[: r.runs] for r in early] == [f.returns[: r.runs] for r, f in zip(early, full)]
     assert all(set(r.outcomes + r.outcomes_relaxed) <= {SUCCESS, FAILURE, TIMEOUT} for r in full)
+
+
+def test_pairs_given_as_an_iterator_are_read_as_slots_free_up_with_the_same_verdicts():
+    read, seen_at_first_verdict = [], []
+
+    def pairs():
+        for pair in toy.line_pairs(XS):
+            read.append(pair[0])
+            yield pair
+
+    settings = OracleSettings(runs=4, batch=4)  # two pairs' runs at a time
+    runner = LockstepRunner(toy.Line(), toy.odd_trap, settings)
+    lazy = runner.test(pairs(), lambda r: seen_at_first_verdict.append(len(read)))
+    assert seen_at_first_verdict[0] < len(XS)  # not read all at once
+    eager = LockstepRunner(toy.Line(), toy.odd_trap, settings).test(toy.line_pairs(XS))
+    assert [(r.pair_id, r.bug, r.returns, r.returns_relaxed) for r in lazy] == [
+        (r.pair_id, r.bug, r.returns, r.returns_relaxed) for r in eager
+    ]

@@ -75,7 +75,7 @@ def test_expected_reward_comes_from_ordinary_reset_episodes(line_oracles):
     one, two = line_oracles
     a, b = one.test(toy.forward, SETTINGS, reset_episodes=6), two.test(toy.forward, SETTINGS, reset_episodes=6)
     assert len(a.reset_returns) == 6
-    assert sorted(a.reset_returns) == sorted(b.reset_returns)
+    assert a.reset_returns == b.reset_returns  # in seed order, however many workers ran them
     assert a.expected_reward == pytest.approx(np.mean(a.reset_returns))
 
 
@@ -162,27 +162,60 @@ def test_workers_killed_in_test_after_test_never_end_the_oracle(line_oracles):
 
 def test_a_test_whose_workers_die_beyond_its_budget_names_the_pairs_not_tested(line_oracles):
     _, oracle = line_oracles
+    other = ray.get(oracle.workers[1].pid.remote(), timeout=120)
     budget, oracle.retries = oracle.retries, 1
+    os.kill(other, signal.SIGSTOP)  # worker 1 takes no pair: worker 0 and its replacements are the ones to fail
     try:
         pending = oracle.submit(slow_trap, SETTINGS)
         first = oracle.workers[0]
         time.sleep(0.3)
         kill(first)
         deadline = time.monotonic() + 300
-        while pending.tested != [1, 3, 5, 7, 9] or oracle.workers[0] is first:  # worker 1's shard is back
+        while oracle.workers[0] is first:  # the death seen, a replacement started on the pairs given back
             assert time.monotonic() < deadline
             pending.ready()
             time.sleep(0.1)
-        kill(oracle.workers[0])  # the replacement, as it starts worker 0's shard again
+        kill(oracle.workers[0])
         with pytest.raises(TestIncomplete) as err:
             pending.result(timeout=300)
     finally:
         oracle.retries = budget
+        os.kill(other, signal.SIGCONT)
     message = str(err.value)
     assert message.startswith("test of policy: oracle workers died 2 times (retry budget 1 per test; last: ")
-    assert message.endswith("; 5 of 10 pairs not tested: 0, 2, 4, 6, 8") and "\n" not in message
-    assert err.value.untested == [0, 2, 4, 6, 8]
-    assert [r.pair_id for r in err.value.partial.results] == [1, 3, 5, 7, 9]  # what was tested is kept
+    assert message.endswith("; 10 of 10 pairs not tested: 0-9") and "\n" not in message
+    assert err.value.untested == list(range(10)) and err.value.partial.results == []
+
+
+def test_a_worker_that_is_free_takes_the_pairs_a_busy_one_has_not_started(line_oracles):
+    """Pairs are dealt as the test runs: with worker 0 frozen from the start, worker 1 tests every pair (fixed
+    shards would leave worker 0's half waiting); the verdicts are those of one worker."""
+    one, two = line_oracles
+    reference = one.test(toy.odd_trap, SETTINGS)
+    frozen = ray.get(two.workers[0].pid.remote(), timeout=120)
+    os.kill(frozen, signal.SIGSTOP)
+    try:
+        pending = two.submit(toy.odd_trap, SETTINGS)
+        deadline = time.monotonic() + 120
+        while pending.tested != list(range(10)):
+            assert time.monotonic() < deadline, f"tested {pending.tested} while worker 0 is frozen"
+            pending.ready()
+            time.sleep(0.1)
+    finally:
+        os.kill(frozen, signal.SIGCONT)
+    result = pending.result(timeout=120)
+    assert verdicts(result) == verdicts(reference)
+
+
+def test_pairs_are_dealt_in_order_in_about_eight_chunks_per_worker():
+    from pifuzz_rllib.distributed.oracle_workers import chunks
+
+    ids = list(range(1000))
+    for workers, size, count in ((1, 125, 8), (2, 63, 16), (64, 2, 500)):
+        dealt = chunks(ids, workers)
+        assert [i for c in dealt for i in c] == ids
+        assert len(dealt) == count and {len(c) for c in dealt[:-1]} == {size}
+    assert chunks(list(range(10)), 2) == [[i] for i in range(10)]
 
 
 def test_a_worker_that_hangs_is_given_up_after_the_stall_timeout(line_oracles):

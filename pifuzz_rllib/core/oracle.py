@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -164,18 +164,25 @@ class _PairScheduler:
 
     def __init__(
         self,
-        pairs: Sequence[tuple[int, StateRecord, StateRecord]],
+        pairs: Iterable[tuple[int, StateRecord, StateRecord]],
         st: OracleSettings,
         on_verdict: Callable[[PairResult], None] | None = None,
     ):
+        """``pairs`` is read only as slots free up: an iterator may fetch them as the test runs."""
         self.st, self.on_verdict = st, on_verdict
-        self.todo = deque((_Pair(pid, sr, s), 0) for pid, sr, s in pairs)  # (pair, run) not started
+        self.pairs = iter(pairs)
+        self.todo: deque[tuple[_Pair, int]] = deque()  # (pair, run) of started pairs, not started
+        self.order: list[int] = []  # pair ids in the order they were read
         self.done: dict[int, PairResult] = {}
 
     def next_run(self) -> list[tuple[StateRecord, int, object]] | None:
         """The two episodes (start state, seed, tag) of the next run, or None."""
         if not self.todo:
-            return None
+            pid, s_relaxed, s = next(self.pairs, (None, None, None))
+            if pid is None:
+                return None
+            self.order.append(pid)
+            self.todo.append((_Pair(pid, s_relaxed, s), 0))
         pair, run = self.todo.popleft()
         seed = run_seed(self.st.seed, pair.pair_id, run)
         pair.seeds.append(seed)
@@ -279,8 +286,30 @@ def probe_policy(policy: BatchPolicy, observations: np.ndarray, space: gym.Space
         raise PifuzzError(f"{name} does not fit domain {domain}: {e}") from None
 
 
+@dataclasses.dataclass
+class Work:
+    """What a runner's tests cost, counted as they run: env steps of the episodes, env steps replayed to restore
+    their start states (``Domain.replay_steps``), and policy calls with the observations they were given (padding
+    not counted)."""
+
+    episode_steps: int = 0
+    restores: int = 0
+    replay_steps: int = 0
+    policy_calls: int = 0
+    policy_rows: int = 0
+
+    def add(self, other: Work) -> Work:
+        """The sum of ``self`` and ``other``."""
+        return Work(*(a + b for a, b in zip(dataclasses.astuple(self), dataclasses.astuple(other))))
+
+    @property
+    def mean_batch(self) -> float:
+        """Observations per policy call (NaN before the first)."""
+        return self.policy_rows / self.policy_calls if self.policy_calls else float("nan")
+
+
 class LockstepRunner:
-    """Runs the oracle on pairs with one batched policy call per env step."""
+    """Runs the oracle on pairs with one batched policy call per env step; ``work`` counts what it costs."""
 
     def __init__(
         self,
@@ -293,6 +322,7 @@ class LockstepRunner:
         """``envs``: a list of the domain's envs to reuse (grown as needed), e.g. across tests."""
         self.domain, self.policy, self.settings, self.name = domain, policy, settings, name
         self._envs = [] if envs is None else envs
+        self.work = Work()
 
     def _env(self, slot: int) -> gym.Env:
         while len(self._envs) <= slot:
@@ -301,16 +331,17 @@ class LockstepRunner:
 
     def test(
         self,
-        pairs: Sequence[tuple[int, StateRecord, StateRecord]],
+        pairs: Iterable[tuple[int, StateRecord, StateRecord]],
         on_verdict: Callable[[PairResult], None] | None = None,
     ) -> list[PairResult]:
         """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given.
 
-        ``on_verdict`` sees each verdict as it settles.
+        ``pairs`` may be an iterator: the next pair is read when a slot of the batch is free. ``on_verdict``
+        sees each verdict as it settles.
         """
         scheduler = _PairScheduler(pairs, self.settings, on_verdict)
         self._run(scheduler)
-        return [scheduler.done[pid] for pid, _, _ in pairs]
+        return [scheduler.done[pid] for pid in scheduler.order]
 
     def episodes(self, starts: Sequence[tuple[StateRecord | None, int]]) -> tuple[list[float], list[str], int]:
         """Return and outcome of one episode per start (state, seed), and the env steps spent.
@@ -340,7 +371,12 @@ class LockstepRunner:
                 for state, seed, tag in run:
                     slot = free.pop()
                     env = self._env(slot)
-                    obs = env.reset(seed=seed)[0] if state is None else self.domain.restore(env, state, seed=seed)
+                    if state is None:
+                        obs = env.reset(seed=seed)[0]
+                    else:
+                        obs = self.domain.restore(env, state, seed=seed)
+                        self.work.restores += 1
+                        self.work.replay_steps += self.domain.replay_steps(state)
                     live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
 
         refill()
@@ -353,6 +389,7 @@ class LockstepRunner:
                 ep.ret += ep.scale * float(r)
                 ep.scale *= st.discount
                 ep.steps += 1
+                self.work.episode_steps += 1
                 if term or trunc:
                     ep.outcome = self.domain.outcome(self._envs[k], float(r), term, trunc, info)
                     del live[k]
@@ -364,6 +401,8 @@ class LockstepRunner:
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n = len(obs)
+        self.work.policy_calls += 1
+        self.work.policy_rows += n
         pad_to = min(getattr(self.policy, "min_batch", 0), self.settings.batch)
         if n < pad_to:  # a matmul's result for a row can depend on the batch's shape: see min_batch
             obs = np.concatenate([obs, np.zeros((pad_to - n, *obs.shape[1:]), obs.dtype)])
@@ -394,6 +433,9 @@ class TestResult:
     seconds: float  # wall time of the whole test
     worker_nodes: list[str] = dataclasses.field(default_factory=list)  # the node of each shard's worker
     shards_moved: int = 0  # shards taken over by another worker after theirs was lost with its node
+    work: Work = dataclasses.field(default_factory=Work)  # what the workers' runners counted (reset episodes too)
+    cpu_seconds: float = 0.0  # CPU time of the workers' test calls (their processes' own time)
+    worker_seconds: list[float] = dataclasses.field(default_factory=list)  # wall time of each worker's test call
 
     @property
     def bugs(self) -> list[int]:

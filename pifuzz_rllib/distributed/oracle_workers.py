@@ -1,33 +1,41 @@
-"""The oracle on Ray: K worker actors test a policy on shards of the shared pool D.
+"""The oracle on Ray: K worker actors test a policy on the shared pool D, taking its pairs as they go.
 
 The pool is put in the object store once (``ray.put``) and every worker reads
 it from there on its first test; a test sends only the policy (a weight snapshot
-is put once per test) and each worker's pair ids. ``Oracle.submit`` returns at
-once with a ``PendingTest``; training keeps going and collects the result when
+is put once per test). Pairs are dealt as the test runs: the test's pair ids
+wait on a ``Dealer`` in chunks, and a worker takes the next chunk whenever a
+slot of its batch is free, so a test lasts about as long as the mean worker's
+share, not the largest fixed shard, and verdicts are those of any other split
+(the oracle's are exact per pair). ``Oracle.submit`` returns at once with a
+``PendingTest``; training keeps going and collects the result when
 ``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
 cluster nodes that offer it, so oracle capacity scales apart from the learners;
 each worker's node is recorded in the test's result.
 
 Faults. Each test has its own retry budget (``retries``, ``oracle.retries``): a
 worker that dies during a test (killed, out of memory, its node lost) is
-replaced by a new worker, which fetches D again, and its shard is tested again
-from the start; a shard's result is taken once, so nothing is counted twice and
-the verdicts are those of a test without the fault. A worker lost with its
-node is not replaced (Ray may find no capacity for it): it is dropped, and its
-shard moves to a worker still alive; with none left the test ends as below. A
-test whose workers die
+replaced by a new worker, which fetches D again; the chunks the dead worker had
+taken go back to the dealer and are tested again from the start; a worker's
+result is taken once, so nothing is counted twice and the verdicts are those of
+a test without the fault. A worker lost with its node is not replaced (Ray may
+find no capacity for it): it is dropped, and its part (its chunks, its reset
+episodes) moves to a worker still alive; with none left the test ends as below.
+A test whose workers die
 more often than its budget allows, or in which no pair is settled for
 ``stall_timeout`` seconds (a worker that hangs, or cannot be placed again), ends
 with ``TestIncomplete``: one line naming the pairs that were not tested, with
-the result of the shards that were (``partial``). Worker deaths in one test do
-not use up the budget of the next.
+the result of the workers that finished (``partial``). Worker deaths in one test
+do not use up the budget of the next.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 import os
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -37,13 +45,14 @@ import torch
 from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
-from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, reset_seeds
+from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, Work, reset_seeds
 from pifuzz_rllib.distributed.progress import Counter, on_driver_node
 from pifuzz_rllib.rllib.policy import PolicySnapshot, resolve
 
 RETRIES = 3  # worker deaths one test survives
 STALL_TIMEOUT = 900.0  # seconds without a settled pair after which a test is given up
 SHOWN_PAIRS = 30  # untested pair ids named in the error line
+CHUNKS_PER_WORKER = 8  # a test's pairs are dealt in about K x this many chunks
 PLACE_GRACE_S = 10.0  # how long, after a node was lost, a replacement may take to be placed before its shard moves
 # What a lost worker (killed, out of memory, its node gone) looks like to the driver.
 LOST = (
@@ -72,31 +81,43 @@ class OracleWorker:
         self,
         pool: list,
         source: Any,
-        pair_ids: list[int],
+        dealer: Any,
+        part: tuple[int, int],
         settings: OracleSettings,
-        reset_seeds: list[int],
+        reset_starts: list[tuple[int, int]],
         name: str,
         counter=None,
     ) -> dict:
-        """``pool``: [the ObjectRef of D], fetched from the object store on the first test only."""
+        """Test the pairs of the chunks this worker takes from ``dealer`` for ``part`` (test id, part index)
+        until none is left, then the reset episodes ``reset_starts`` ((index, seed) pairs).
+
+        ``pool``: [the ObjectRef of D], fetched from the object store on the first test only.
+        """
         if self.pool is None:
             self.pool = ray.get(pool[0])
         s_relaxed, s = self.pool
+
+        def dealt():
+            while chunk := ray.get(dealer.take.remote(*part)):
+                yield from ((pid, s_relaxed[pid], s[pid]) for pid in chunk)
 
         env = self.envs[0] if self.envs else self.domain.make_env()
         self.envs[:1] = [env]
         policy = resolve(source, env.observation_space, env.action_space, settings.greedy, settings.seed)
         runner = LockstepRunner(self.domain, policy, settings, name=name, envs=self.envs)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         tell = None if counter is None else (lambda _: counter.add.remote())
-        results = runner.test([(pid, s_relaxed[pid], s[pid]) for pid in pair_ids], tell)
-        reset_returns, reset_outcomes, reset_steps = runner.reset_returns(reset_seeds)
+        results = runner.test(dealt(), tell)
+        reset_returns, reset_outcomes, reset_steps = runner.reset_returns([seed for _, seed in reset_starts])
         return {
             "results": results,
+            "reset_index": [i for i, _ in reset_starts],
             "reset_returns": reset_returns,
             "reset_outcomes": reset_outcomes,
             "reset_steps": reset_steps,
             "seconds": time.perf_counter() - start,
+            "cpu_seconds": time.process_time() - cpu,
+            "work": runner.work,
             "node_id": ray.get_runtime_context().get_node_id(),
         }
 
@@ -107,6 +128,41 @@ class OracleWorker:
     @ray.method(concurrency_group="control")
     def node_id(self) -> str:
         return ray.get_runtime_context().get_node_id()
+
+
+def chunks(pair_ids: list[int], workers: int, per_worker: int = CHUNKS_PER_WORKER) -> list[list[int]]:
+    """``pair_ids`` in order, cut into about ``workers * per_worker`` chunks of equal size (at least one pair)."""
+    size = max(1, math.ceil(len(pair_ids) / (workers * per_worker)))
+    return [pair_ids[i : i + size] for i in range(0, len(pair_ids), size)]
+
+
+@ray.remote(num_cpus=0)
+class Dealer:
+    """The chunks of pair ids of an oracle's tests in flight, handed out as workers ask for them."""
+
+    def __init__(self) -> None:
+        self.todo: dict[int, deque[list[int]]] = {}  # test -> chunks nobody has taken
+        self.taken: dict[tuple[int, int], list[list[int]]] = {}  # (test, part) -> the chunks it took
+
+    def deal(self, test: int, chunks: list[list[int]]) -> None:
+        self.todo[test] = deque(chunks)
+
+    def take(self, test: int, part: int) -> list[int]:
+        """The next chunk of ``test`` for worker part ``part``, or [] when none is left."""
+        todo = self.todo.get(test)
+        if not todo:
+            return []
+        chunk = todo.popleft()
+        self.taken.setdefault((test, part), []).append(chunk)
+        return chunk
+
+    def give_back(self, test: int, part: int) -> None:
+        """Put back, first in line, the chunks that ``part`` took (its worker was lost: they are tested again)."""
+        self.todo.setdefault(test, deque()).extendleft(reversed(self.taken.pop((test, part), [])))
+
+    def forget(self, test: int) -> None:
+        self.todo.pop(test, None)
+        self.taken = {k: v for k, v in self.taken.items() if k[0] != test}
 
 
 def pair_list(ids: list[int], shown: int = SHOWN_PAIRS) -> str:
@@ -139,10 +195,11 @@ class TestIncomplete(Incomplete):
 
 @dataclasses.dataclass
 class _Shard:
+    """One worker's part of a test: the chunks it takes from the dealer, and a share of the reset episodes."""
+
     index: int
     worker: Any  # the worker handle it runs on
-    pair_ids: list[int]
-    reset_seeds: list[int]
+    reset_starts: list[tuple[int, int]]  # (index, seed) of its reset episodes
     ref: Any = None  # the ObjectRef of the running attempt
     since: float = 0.0  # when that attempt was submitted (time.monotonic)
     part: dict | None = None  # the result, once taken
@@ -151,8 +208,11 @@ class _Shard:
 class PendingTest:
     """A test in flight; ``ready()`` polls it, ``result()`` gathers it (retrying shards of lost workers)."""
 
-    def __init__(self, oracle: Oracle, args: tuple, shards: list[_Shard], name: str, counter, retries: int):
+    def __init__(
+        self, oracle: Oracle, args: tuple, shards: list[_Shard], pair_ids: list[int], name: str, counter, retries: int
+    ):
         self._oracle, self._args, self._shards, self._name = oracle, args, shards, name
+        self._pair_ids = pair_ids
         self._counter, self._retries, self.deaths, self.moved = counter, retries, 0, 0
         self._started = time.perf_counter()
         self._progress_at, self._base = time.monotonic(), self._count()
@@ -207,10 +267,12 @@ class PendingTest:
                 self._move(shard)
 
     def _run(self, shard: _Shard) -> None:
+        pool, source, dealer, test, settings, name = self._args
+        if shard.ref is not None:  # its last worker was lost: the chunks it took are tested again
+            ray.get(dealer.give_back.remote(test, shard.index))
         shard.since = time.monotonic()
-        pool, source, settings, name = self._args
         shard.ref = shard.worker.test.remote(
-            pool, source, shard.pair_ids, settings, shard.reset_seeds, name, self._counter
+            pool, source, dealer, (test, shard.index), settings, shard.reset_starts, name, self._counter
         )
 
     def _poll(self, timeout: float) -> bool:
@@ -265,8 +327,8 @@ class PendingTest:
 
     @property
     def tested(self) -> list[int]:
-        """The pair ids whose shard has come back so far."""
-        return sorted(i for s in self._shards if s.part is not None for i in s.pair_ids)
+        """The pair ids whose worker's result has come back so far."""
+        return sorted(r.pair_id for s in self._shards if s.part is not None for r in s.part["results"])
 
     def result(
         self,
@@ -284,30 +346,42 @@ class PendingTest:
         while not self._poll(0.5):
             n = self._settled_now()
             if progress is not None and n is not None:
-                progress(min(n, sum(len(s.pair_ids) for s in self._shards)))
+                progress(min(n, len(self._pair_ids)))
             now = time.monotonic()
             if now - self._progress_at > stall:
                 raise self._incomplete(f"no pair was settled for {stall:g} s (a worker hangs or cannot be placed)")
             if deadline is not None and now > deadline:
                 raise self._incomplete(f"not done within {timeout:g} s")
+        self._forget()
         return self._merged()
+
+    def _forget(self) -> None:
+        _, _, dealer, test, _, _ = self._args
+        dealer.forget.remote(test)
 
     def _merged(self) -> TestResult:
         parts = [s.part for s in self._shards if s.part is not None]
         results = sorted((r for p in parts for r in p["results"]), key=lambda r: r.pair_id)
+        resets = sorted(
+            (i, r, o) for p in parts for i, r, o in zip(p["reset_index"], p["reset_returns"], p["reset_outcomes"])
+        )
         return TestResult(
             results=results,
-            reset_returns=[x for p in parts for x in p["reset_returns"]],
-            reset_outcomes=[x for p in parts for x in p["reset_outcomes"]],
+            reset_returns=[r for _, r, _ in resets],
+            reset_outcomes=[o for _, _, o in resets],
             env_steps=sum(r.env_steps for r in results) + sum(p["reset_steps"] for p in parts),
             seconds=time.perf_counter() - self._started,
             worker_nodes=[p["node_id"] for p in parts],
             shards_moved=self.moved,
+            work=functools.reduce(Work.add, (p["work"] for p in parts), Work()),
+            cpu_seconds=sum(p["cpu_seconds"] for p in parts),
+            worker_seconds=[p["seconds"] for p in parts],
         )
 
     def _incomplete(self, why: str) -> TestIncomplete:
-        untested = sorted(i for s in self._shards if s.part is None for i in s.pair_ids)
-        total = sum(len(s.pair_ids) for s in self._shards)
+        self._forget()
+        untested = sorted(set(self._pair_ids) - set(self.tested))
+        total = len(self._pair_ids)
         return TestIncomplete(
             f"test of {self._name}: {why}; {len(untested)} of {total} pairs not tested: {pair_list(untested)}",
             self._merged(),
@@ -348,6 +422,8 @@ class Oracle:
         # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
         self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
         self._counter = Counter.options(**on_driver_node()).remote()  # pairs settled, by all tests: progress, stalls
+        self._dealer = Dealer.options(**on_driver_node()).remote()  # the pairs of the tests in flight
+        self._tests = 0  # tests submitted
         self._needs = f"each needs {num_cpus} CPU and {resources or 'no custom resources'}"
         self.replaced = 0  # workers replaced after a death, over the oracle's life
         self._replaced_by: dict = {}  # a dead worker -> the one that took its place
@@ -451,11 +527,13 @@ class Oracle:
         k = len(self.workers)
         if k == 0:
             raise PifuzzError(self.no_workers_left())
-        seeds = reset_seeds(settings.seed, reset_episodes)
-        counter = self._counter
+        starts = list(enumerate(reset_seeds(settings.seed, reset_episodes)))
+        test, self._tests = self._tests, self._tests + 1
+        ray.get(self._dealer.deal.remote(test, chunks(self.pair_ids, k)))  # dealt before a worker asks
+        shards = [_Shard(i, w, starts[i::k]) for i, w in enumerate(self.workers)]
         # D travels as a ref inside a list: a worker fetches it once, a new worker again.
-        shards = [_Shard(i, w, self.pair_ids[i::k], seeds[i::k]) for i, w in enumerate(self.workers)]
-        return PendingTest(self, ([self._pool_ref], source, settings, name), shards, name, counter, self.retries)
+        args = ([self._pool_ref], source, self._dealer, test, settings, name)
+        return PendingTest(self, args, shards, self.pair_ids, name, self._counter, self.retries)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
         """Test ``policy`` and wait for the result."""
@@ -465,3 +543,4 @@ class Oracle:
         for w in self.workers:
             ray.kill(w)
         ray.kill(self._counter)
+        ray.kill(self._dealer)

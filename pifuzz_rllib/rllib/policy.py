@@ -359,7 +359,9 @@ def build_policy(
     obs_filter = None if snapshot.obs_filter is None else _mean_std_filter(snapshot.obs_filter)
 
     def module_actions(obs: torch.Tensor) -> torch.Tensor:
-        out = module.forward_inference({Columns.OBS: obs})
+        # RLlib's forward_inference walks every submodule to set eval mode on each call (a quarter of a small
+        # MLP's call); the module is in eval mode from the start, so its _forward_inference runs the same ops.
+        out = module._forward_inference({Columns.OBS: obs})
         if snapshot.algorithm == "DQN":
             return out[Columns.ACTIONS]
         inputs = out[Columns.ACTION_DIST_INPUTS]

@@ -145,6 +145,10 @@ class Domain(abc.ABC):
     def _restore(self, env: gym.Env, state: StateRecord) -> Any:
         """Put ``env`` into ``state``; return the observation there."""
 
+    def replay_steps(self, state: StateRecord) -> int:
+        """Env steps that ``restore`` replays to reach ``state`` (0 for a domain that restores by copy)."""
+        return 0
+
     def reseed(self, env: gym.Env, seed: int) -> None:
         """Reseed the randomness of ``env``'s dynamics (not its current state)."""
         env.unwrapped._np_random = np.random.default_rng(seed)

@@ -141,6 +141,9 @@ class Box2DDomain(Domain):
         set_elapsed_steps(env, int(state["elapsed_steps"]))
         return obs
 
+    def replay_steps(self, state: StateRecord) -> int:
+        return len(state["actions"])
+
     def _replay(self, u: gym.Env, actions: list, obs: Any) -> Any:
         """Step the unwrapped env through ``actions``; the observation after the last one (``obs`` if none)."""
         for a in actions:
