@@ -16,7 +16,8 @@ same pool and machine, one after the other:
 (b) this oracle (batched lockstep episodes, early exit) on 1 Ray worker;
 (c) the same on 2 Ray workers;
 (d) raw env steps per second with random actions and no policy: the ceiling;
-(e) the time of one policy call on 16 observations.
+(e) the time of one policy call on 16 observations; (f) for an RLlib policy, RLlib's
+    ``forward_inference`` against the ``_forward_inference`` the policy calls, alternated in one process.
 
 It prints the ratios (b)/(a), (c)/(b), the longest worker's time against the
 mean worker's in (c) (where the code records it), and the oracle's env steps per second
@@ -39,6 +40,7 @@ import numpy as np
 import torch
 from provenance import write_json
 from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.core.columns import Columns
 from ray.tune.registry import register_env
 
 from pifuzz_rllib.core import domains
@@ -48,7 +50,14 @@ from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
 from pifuzz_rllib.distributed.oracle_workers import Oracle
 from pifuzz_rllib.distributed.session import start_ray
 from pifuzz_rllib.io.pool import read_pool, write_pool
-from pifuzz_rllib.rllib.policy import load_checkpoint, policy_template, resolve, snapshot_from_algorithm
+from pifuzz_rllib.rllib.policy import (
+    PolicySnapshot,
+    _build_module,
+    load_checkpoint,
+    policy_template,
+    resolve,
+    snapshot_from_algorithm,
+)
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -127,6 +136,21 @@ def policy_call_us(policy, obs, seconds: float = 3.0) -> float:
     return 1e6 * (time.perf_counter() - start) / calls
 
 
+def forward_paths_us(snapshot, obs, rounds: int = 5, seconds: float = 1.0) -> tuple[float, float]:
+    """(f): microseconds per call of an RLModule's ``forward_inference`` (which sets eval mode on every
+    submodule first) and of its ``_forward_inference`` (what the policy calls), alternated, in this process."""
+    module = _build_module(snapshot)
+    batch = {Columns.OBS: torch.from_numpy(np.asarray(obs, dtype=np.float32))}
+    paths = (module.forward_inference, module._forward_inference)
+    assert all(torch.equal(next(iter(f(batch).values())), next(iter(paths[0](batch).values()))) for f in paths)
+    totals = [0.0, 0.0]
+    for _ in range(rounds):
+        for i, f in enumerate(paths):
+            with torch.no_grad():
+                totals[i] += policy_call_us(lambda _, f=f: f(batch), obs, seconds)
+    return totals[0] / rounds, totals[1] / rounds
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--pool", help="a lunar-lander pool (default: fuzz one)")
@@ -157,6 +181,7 @@ def main() -> None:
     if args.policy:
         source = args.policy
     elif args.fresh_config:
+        torch.manual_seed(0)  # the same fresh weights in every run (they are drawn from torch's global RNG)
         source = policy_template(load_config(args.fresh_config), domain)
     elif args.checkpoint:
         source = load_checkpoint(args.checkpoint, env.observation_space, env.action_space)
@@ -182,6 +207,7 @@ def main() -> None:
         oracle.shutdown()
     raw = raw_steps_per_second(domain)
     call_us = policy_call_us(policy, pool.obs[:16])
+    paths_us = forward_paths_us(source, pool.obs[:16]) if isinstance(source, PolicySnapshot) else None
 
     (t_b, steps_b, verdicts_b), (t_c, _, verdicts_c) = timed[1], timed[2]
     runs_b = timed_runs[1]
@@ -194,6 +220,9 @@ def main() -> None:
     print(f"| (c) batched + early exit, 2 workers | {t_c:.1f} s |")
     print(f"| (d) raw env, random actions, 1 core | {raw:.0f} env steps/s |")
     print(f"| (e) one policy call on 16 observations, in this process | {call_us:.0f} µs |")
+    if paths_us is not None:
+        forward, direct = paths_us
+        print(f"| (f) forward_inference / _forward_inference, 16 observations | {forward:.0f} / {direct:.0f} µs |")
     print(f"| (b)/(a) speed-up | {t_a / t_b:.2f} |")
     print(f"| (c)/(b) speed-up | {t_b / t_c:.2f} |")
     if spread is not None:
@@ -221,6 +250,7 @@ def main() -> None:
         identical=verdicts_a == verdicts_b == verdicts_c,
         policy=args.policy or args.checkpoint or args.fresh_config or "PPO trained here",
         policy_call_us=call_us,
+        forward_paths_us=paths_us,
         two_workers_longest_over_mean=spread,
     )
 

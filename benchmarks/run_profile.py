@@ -12,8 +12,8 @@ reads every process's CPU time (user + system, psutil) when training starts and 
 - the env runners, the oracle workers, and Ray's own processes (GCS, raylet, agents, idle workers);
 - the whole machine, so that what other processes took meanwhile is known too.
 
-Per test: the longest worker's wall time, the oracle workers' CPU time in their test calls, the oracle's env steps split into
-episode steps and steps replayed to restore start states, restores, policy calls and their mean batch
+Per test: the longest worker's wall time, the oracle workers' CPU time in their test calls, the oracle's env steps
+split into episode steps and steps replayed to restore start states, restores, policy calls and their mean batch
 (``oracle.Work``). ``--oracle-profile`` then tests the final policy once more in this process under
 cProfile (one ``LockstepRunner``, one core) and splits its time into env steps, restores, policy calls, the
 observations' copies and the rest of the lockstep loop.

@@ -249,3 +249,19 @@ def test_pairs_given_as_an_iterator_are_read_as_slots_free_up_with_the_same_verd
     assert [(r.pair_id, r.bug, r.returns, r.returns_relaxed) for r in lazy] == [
         (r.pair_id, r.bug, r.returns, r.returns_relaxed) for r in eager
     ]
+
+
+def test_a_runner_that_holds_h_pairs_reads_the_next_only_when_fewer_are_unsettled():
+    read, settled, most = [], [], [0]
+
+    def pairs():
+        for pair in toy.line_pairs(XS):
+            most[0] = max(most[0], len(read) + 1 - len(settled))  # unsettled once this one is read
+            read.append(pair[0])
+            yield pair
+
+    settings = OracleSettings(runs=4, batch=16)  # room for 8 pairs' runs
+    held = LockstepRunner(toy.Line(), toy.odd_trap, settings).test(pairs(), settled.append, hold=2)
+    assert most[0] == 2
+    free = LockstepRunner(toy.Line(), toy.odd_trap, settings).test(toy.line_pairs(XS))
+    assert [(r.pair_id, r.bug, r.returns) for r in held] == [(r.pair_id, r.bug, r.returns) for r in free]

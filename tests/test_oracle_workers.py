@@ -190,8 +190,9 @@ def test_a_test_whose_workers_die_beyond_its_budget_names_the_pairs_not_tested(l
 def test_a_worker_that_is_free_takes_the_pairs_a_busy_one_has_not_started(line_oracles):
     """Pairs are dealt as the test runs: with worker 0 frozen from the start, worker 1 tests every pair (fixed
     shards would leave worker 0's half waiting); the verdicts are those of one worker."""
-    one, two = line_oracles
+    one, _ = line_oracles
     reference = one.test(toy.odd_trap, SETTINGS)
+    two = Oracle(line_pool(), workers=2, num_cpus=0.25)  # its own: the tests above leave dead workers behind
     frozen = ray.get(two.workers[0].pid.remote(), timeout=120)
     os.kill(frozen, signal.SIGSTOP)
     try:
@@ -203,8 +204,10 @@ def test_a_worker_that_is_free_takes_the_pairs_a_busy_one_has_not_started(line_o
             time.sleep(0.1)
     finally:
         os.kill(frozen, signal.SIGCONT)
-    result = pending.result(timeout=120)
-    assert verdicts(result) == verdicts(reference)
+    try:
+        assert verdicts(pending.result(timeout=120)) == verdicts(reference)
+    finally:
+        two.shutdown()
 
 
 def test_pairs_are_dealt_in_order_in_about_eight_chunks_per_worker():

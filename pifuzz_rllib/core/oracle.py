@@ -167,9 +167,13 @@ class _PairScheduler:
         pairs: Iterable[tuple[int, StateRecord, StateRecord]],
         st: OracleSettings,
         on_verdict: Callable[[PairResult], None] | None = None,
+        hold: int | None = None,
     ):
-        """``pairs`` is read only as slots free up: an iterator may fetch them as the test runs."""
-        self.st, self.on_verdict = st, on_verdict
+        """``pairs`` is read only as slots free up: an iterator may fetch them as the test runs. ``hold``: at most
+        this many pairs read and not settled at once (None: as many as the batch has slots for)."""
+        if hold is not None and hold < 1:
+            raise ValueError(f"hold must be at least 1, got {hold}")
+        self.st, self.on_verdict, self.hold = st, on_verdict, hold
         self.pairs = iter(pairs)
         self.todo: deque[tuple[_Pair, int]] = deque()  # (pair, run) of started pairs, not started
         self.order: list[int] = []  # pair ids in the order they were read
@@ -178,6 +182,8 @@ class _PairScheduler:
     def next_run(self) -> list[tuple[StateRecord, int, object]] | None:
         """The two episodes (start state, seed, tag) of the next run, or None."""
         if not self.todo:
+            if self.hold is not None and len(self.order) - len(self.done) >= self.hold:
+                return None  # every unsettled pair has its run in flight: the next pair waits for one to settle
             pid, s_relaxed, s = next(self.pairs, (None, None, None))
             if pid is None:
                 return None
@@ -333,13 +339,15 @@ class LockstepRunner:
         self,
         pairs: Iterable[tuple[int, StateRecord, StateRecord]],
         on_verdict: Callable[[PairResult], None] | None = None,
+        hold: int | None = None,
     ) -> list[PairResult]:
         """Verdicts on ``pairs`` given as (pair_id, s', s), in the order given.
 
-        ``pairs`` may be an iterator: the next pair is read when a slot of the batch is free. ``on_verdict``
-        sees each verdict as it settles.
+        ``pairs`` may be an iterator: the next pair is read when a slot of the batch is free and fewer than
+        ``hold`` pairs read are unsettled (None: whenever a slot is free). ``on_verdict`` sees each verdict as
+        it settles.
         """
-        scheduler = _PairScheduler(pairs, self.settings, on_verdict)
+        scheduler = _PairScheduler(pairs, self.settings, on_verdict, hold)
         self._run(scheduler)
         return [scheduler.done[pid] for pid in scheduler.order]
 

@@ -53,6 +53,7 @@ RETRIES = 3  # worker deaths one test survives
 STALL_TIMEOUT = 900.0  # seconds without a settled pair after which a test is given up
 SHOWN_PAIRS = 30  # untested pair ids named in the error line
 CHUNKS_PER_WORKER = 8  # a test's pairs are dealt in about K x this many chunks
+MIN_HOLD = 4  # pairs a worker may hold unsettled at least (8 episodes a policy call)
 PLACE_GRACE_S = 10.0  # how long, after a node was lost, a replacement may take to be placed before its shard moves
 # What a lost worker (killed, out of memory, its node gone) looks like to the driver.
 LOST = (
@@ -83,13 +84,16 @@ class OracleWorker:
         source: Any,
         dealer: Any,
         part: tuple[int, int],
+        hold: int | None,
         settings: OracleSettings,
         reset_starts: list[tuple[int, int]],
         name: str,
         counter=None,
     ) -> dict:
         """Test the pairs of the chunks this worker takes from ``dealer`` for ``part`` (test id, part index)
-        until none is left, then the reset episodes ``reset_starts`` ((index, seed) pairs).
+        until none is left, then the reset episodes ``reset_starts`` ((index, seed) pairs). It takes the next
+        chunk once fewer than ``hold`` of its pairs are unsettled (None: whenever a slot of its batch is free), so
+        that, beside other workers, it holds no more than it needs and the pairs it has not started stay theirs.
 
         ``pool``: [the ObjectRef of D], fetched from the object store on the first test only.
         """
@@ -107,7 +111,7 @@ class OracleWorker:
         runner = LockstepRunner(self.domain, policy, settings, name=name, envs=self.envs)
         start, cpu = time.perf_counter(), time.process_time()
         tell = None if counter is None else (lambda _: counter.add.remote())
-        results = runner.test(dealt(), tell)
+        results = runner.test(dealt(), tell, hold)
         reset_returns, reset_outcomes, reset_steps = runner.reset_returns([seed for _, seed in reset_starts])
         return {
             "results": results,
@@ -267,12 +271,12 @@ class PendingTest:
                 self._move(shard)
 
     def _run(self, shard: _Shard) -> None:
-        pool, source, dealer, test, settings, name = self._args
+        pool, source, dealer, test, hold, settings, name = self._args
         if shard.ref is not None:  # its last worker was lost: the chunks it took are tested again
             ray.get(dealer.give_back.remote(test, shard.index))
         shard.since = time.monotonic()
         shard.ref = shard.worker.test.remote(
-            pool, source, dealer, (test, shard.index), settings, shard.reset_starts, name, self._counter
+            pool, source, dealer, (test, shard.index), hold, settings, shard.reset_starts, name, self._counter
         )
 
     def _poll(self, timeout: float) -> bool:
@@ -356,7 +360,7 @@ class PendingTest:
         return self._merged()
 
     def _forget(self) -> None:
-        _, _, dealer, test, _, _ = self._args
+        _, _, dealer, test, _, _, _ = self._args
         dealer.forget.remote(test)
 
     def _merged(self) -> TestResult:
@@ -529,10 +533,13 @@ class Oracle:
             raise PifuzzError(self.no_workers_left())
         starts = list(enumerate(reset_seeds(settings.seed, reset_episodes)))
         test, self._tests = self._tests, self._tests + 1
-        ray.get(self._dealer.deal.remote(test, chunks(self.pair_ids, k)))  # dealt before a worker asks
+        dealt = chunks(self.pair_ids, k)
+        ray.get(self._dealer.deal.remote(test, dealt))  # dealt before a worker asks
         shards = [_Shard(i, w, starts[i::k]) for i, w in enumerate(self.workers)]
-        # D travels as a ref inside a list: a worker fetches it once, a new worker again.
-        args = ([self._pool_ref], source, self._dealer, test, settings, name)
+        # D travels as a ref inside a list: a worker fetches it once, a new worker again. A worker holds about a
+        # chunk: on one core its pairs advance together, so holding more would only keep them from the others.
+        hold = None if k == 1 or not dealt else max(len(dealt[0]), MIN_HOLD)
+        args = ([self._pool_ref], source, self._dealer, test, hold, settings, name)
         return PendingTest(self, args, shards, self.pair_ids, name, self._counter, self.retries)
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
