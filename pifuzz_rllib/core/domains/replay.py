@@ -186,6 +186,9 @@ class ReplayDomain(Domain):
         set_elapsed_steps(env, int(state["elapsed_steps"]))
         return obs
 
+    def replay_steps(self, state: StateRecord) -> int:
+        return len(state["actions"])
+
     def _replay(self, env: gym.Env, actions: list, obs: Any) -> Any:
         """Step ``env`` (the stack under the recorder) through ``actions``; the observation after the last one
         (``obs`` if none)."""
