@@ -87,3 +87,13 @@ runs:
   - 13.57
   - 32.19
   segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 1 --verdict
+    return --pool pool.parquet --out guided-seed1 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 1020.9
+  load:
+  - 12.12
+  - 42.0
+  segments: 1
