@@ -97,3 +97,13 @@ runs:
   - 12.12
   - 42.0
   segments: 1
+- folder: control-seed1
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 1 --verdict
+    return --pool pool.parquet --out control-seed1 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 1020.2
+  load:
+  - 11.67
+  - 42.0
+  segments: 1
