@@ -107,3 +107,13 @@ runs:
   - 11.67
   - 42.0
   segments: 1
+- folder: standard-seed2
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 2 --verdict
+    return --pool pool.parquet --out standard-seed2 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 336.9
+  load:
+  - 6.54
+  - 19.86
+  segments: 1
