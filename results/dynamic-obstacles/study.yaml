@@ -117,3 +117,13 @@ runs:
   - 6.54
   - 19.86
   segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 2 --verdict
+    return --pool pool.parquet --out guided-seed2 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 318.0
+  load:
+  - 5.68
+  - 12.92
+  segments: 1
