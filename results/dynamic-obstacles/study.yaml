@@ -127,3 +127,13 @@ runs:
   - 5.68
   - 12.92
   segments: 1
+- folder: control-seed2
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 2 --verdict
+    return --pool pool.parquet --out control-seed2 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 181.0
+  load:
+  - 2.49
+  - 6.54
+  segments: 1
