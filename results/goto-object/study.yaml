@@ -46,4 +46,14 @@ plan:
   mode: control
   seed: 2
   verdict: return
-runs: []
+runs:
+- folder: guided-seed0
+  command: pifuzz train --config goto-object --mode guided --seed 0 --verdict return
+    --pool pool.parquet --out guided-seed0 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 663.1
+  load:
+  - 2.34
+  - 8.26
+  segments: 1
