@@ -57,3 +57,13 @@ runs:
   - 2.34
   - 8.26
   segments: 1
+- folder: standard-seed0
+  command: pifuzz train --config goto-object --mode standard --seed 0 --verdict return
+    --pool pool.parquet --out standard-seed0 --quiet
+  commit: 959604d
+  date: '2026-12-18'
+  wall_seconds: 671.5
+  load:
+  - 2.34
+  - 8.26
+  segments: 1
