@@ -67,3 +67,23 @@ runs:
   - 2.34
   - 8.26
   segments: 1
+- folder: control-seed0
+  command: pifuzz train --config goto-object --mode control --seed 0 --verdict return
+    --pool pool.parquet --out control-seed0 --quiet
+  commit: 757fe21
+  date: '2026-12-18'
+  wall_seconds: 643.0
+  load:
+  - 0.35
+  - 7.92
+  segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config goto-object --mode standard --seed 1 --verdict return
+    --pool pool.parquet --out standard-seed1 --quiet
+  commit: 757fe21
+  date: '2026-12-18'
+  wall_seconds: 647.2
+  load:
+  - 0.35
+  - 7.92
+  segments: 1
