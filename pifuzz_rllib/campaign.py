@@ -360,7 +360,7 @@ class StudyRunner:
         return read_study(self.study_path)[1]
 
     def _git_commit(self, planned: PlannedRun, results: Path) -> None:
-        paths = [str(self.study_dir), str(results / "RESULTS.md"), str(results / "figures")]
+        paths = [str(p.resolve()) for p in (self.study_dir, results / "RESULTS.md", results / "figures")]  # any cwd
         message = f"results/{self.study.domain}: {planned.folder} finished ({planned.mode}, seed {planned.seed})"
         for cmd in (["git", "add", "--", *paths], ["git", "commit", "-q", "-m", message, "--", *paths]):
             done = subprocess.run(cmd, cwd=results, capture_output=True, text=True)

@@ -185,3 +185,24 @@ def test_a_plan_with_a_folder_twice_is_refused(tmp_path, tiny_pool, capsys):
     study.write_text(yaml.safe_dump(raw))
     assert main(["study", "status", str(study)]) == EXIT_BAD_INPUT
     assert "appear more than once" in capsys.readouterr().err
+
+
+def test_a_finished_run_is_committed_whatever_the_study_path_is_relative_to(tmp_path, tiny_pool, monkeypatch):
+    from pifuzz_rllib.campaign import StudyRunner
+
+    repo = tmp_path / "repo"
+    make_study(repo / "results", tiny_pool)
+    (repo / "results" / "RESULTS.md").write_text("# Results\n")
+    (repo / "results" / "figures").mkdir()
+    (repo / "results" / "figures" / "a.json").write_text("{}\n")
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    for key, value in {"NAME": "pifuzz test", "EMAIL": "test@example.invalid"}.items():
+        monkeypatch.setenv(f"GIT_AUTHOR_{key}", value)
+        monkeypatch.setenv(f"GIT_COMMITTER_{key}", value)
+    monkeypatch.chdir(repo)
+    logged: list[str] = []
+    run = StudyRunner(Path("results/dynamic-obstacles/study.yaml"), tmp_path / "w", commit=True, log=logged.append)
+    run._git_commit(run.study.plan[0], run.study_dir.parent)
+    assert not logged  # no git error
+    shown = subprocess.run(["git", "log", "--stat", "-1"], capture_output=True, text=True, check=True).stdout
+    assert "standard-seed0 finished" in shown and "results/dynamic-obstacles/study.yaml" in shown
