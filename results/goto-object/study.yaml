@@ -87,3 +87,13 @@ runs:
   - 0.35
   - 7.92
   segments: 1
+- folder: control-seed1
+  command: pifuzz train --config goto-object --mode control --seed 1 --verdict return
+    --pool pool.parquet --out control-seed1 --quiet
+  commit: 4e24637
+  date: '2026-12-18'
+  wall_seconds: 854.8
+  load:
+  - 0.75
+  - 21.94
+  segments: 1
