@@ -97,3 +97,13 @@ runs:
   - 0.75
   - 21.94
   segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config goto-object --mode guided --seed 1 --verdict return
+    --pool pool.parquet --out guided-seed1 --quiet
+  commit: 4e24637
+  date: '2026-12-18'
+  wall_seconds: 911.9
+  load:
+  - 0.75
+  - 21.94
+  segments: 1
