@@ -39,17 +39,23 @@ TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iter
 TIMING = {"seconds", "test_wait_seconds"}  # wall times: the only columns two equal runs may differ in
 
 
-@pytest.fixture(scope="module")
-def tiny_pool(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("tiny")
+def write_tiny(folder: Path) -> Path:
+    """``folder`` with the tiny config (tiny.yaml) and a pool fuzzed with it (pool.parquet)."""
+    folder.mkdir(parents=True, exist_ok=True)
     (folder / "tiny.yaml").write_text(yaml.safe_dump(TINY))
     config = load_config(folder / "tiny.yaml")
     write_pool(folder / "pool.parquet", fuzz(config.domain.build(), config.fuzz, seed=0))
     return folder
 
 
-def make_study(root: Path, tiny: Path) -> Path:
-    """results-like folder ``root`` with one study of two planned runs (standard and guided, seed 0)."""
+@pytest.fixture(scope="module")
+def tiny_pool(tmp_path_factory) -> Path:
+    return write_tiny(tmp_path_factory.mktemp("tiny"))
+
+
+def make_study(root: Path, tiny: Path, modes: tuple[str, ...] = ("standard", "guided")) -> Path:
+    """results-like folder ``root`` with one study of a planned run per mode (by default standard and guided),
+    seed 0."""
     folder = root / "dynamic-obstacles"
     folder.mkdir(parents=True)
     pool = (tiny / "pool.parquet").read_bytes()
@@ -62,8 +68,7 @@ def make_study(root: Path, tiny: Path) -> Path:
         "machine": "test",
         "verdicts": ["return", "return_solved", "outcome"],
         "plan": [
-            {"folder": f"{mode}-seed0", "mode": mode, "seed": 0, "config": str(tiny / "tiny.yaml")}
-            for mode in ("standard", "guided")
+            {"folder": f"{mode}-seed0", "mode": mode, "seed": 0, "config": str(tiny / "tiny.yaml")} for mode in modes
         ],
     }
     (folder / "study.yaml").write_text(yaml.safe_dump(study, sort_keys=False))

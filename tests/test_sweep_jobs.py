@@ -1,11 +1,13 @@
-"""`pifuzz sweep` end to end, as Ray jobs on a local head that deploy/local-head.sh starts (token
-authentication on) and deploy/stop-head.sh stops: --smoke and --storage, an interruption, --resume through
-Tune's restore without running the finished trial again, and `pifuzz summary` of the storage folder."""
+"""`pifuzz sweep` and `pifuzz study run` end to end, as Ray jobs on a local head that deploy/local-head.sh starts
+(token authentication on) and deploy/stop-head.sh stops: --smoke and --storage, an interruption, --resume
+through Tune's restore without running the finished trial again, and `pifuzz summary` of the storage folder;
+a study whose runs join the job's cluster."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -13,7 +15,10 @@ import time
 from pathlib import Path
 
 import pytest
+from test_campaign import make_study, write_tiny
 
+from pifuzz_rllib.campaign import LEDGER
+from pifuzz_rllib.campaign import status as campaign_status
 from pifuzz_rllib.distributed.loopback import RAY, free_ports, node_processes
 
 BIN = Path(sys.executable).parent  # ray, pifuzz
@@ -58,9 +63,9 @@ def head(tmp_path):
             assert node_processes(temp_dir) == [] and not record.exists()
 
 
-def submit(env, info, name: str, *args: str) -> None:
+def submit(env, info, name: str, *args: str, command: str = "sweep") -> None:
     cmd = [RAY, "job", "submit", "--address", info["dashboard"], "--working-dir", ".", "--no-wait"]
-    cmd += ["--submission-id", name, "--", "pifuzz", "sweep", *args]
+    cmd += ["--submission-id", name, "--", "pifuzz", command, *args]
     done = subprocess.run(cmd, env={**env, "RAY_AUTH_MODE": "token"}, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
 
@@ -104,3 +109,24 @@ def test_a_smoke_sweep_as_ray_jobs_is_interrupted_resumed_and_summarised(head, t
     assert {p: p.stat().st_mtime_ns for p in finished.rglob("*")} == before  # not run again, not even opened
     rows = trial_rows(summary_of(storage, tmp_path))
     assert len(rows) == 2 and {r.split("|")[2].strip() for r in rows} == {"guided", "standard"}
+
+
+def test_a_study_as_a_ray_job_runs_its_plan_on_the_jobs_cluster(head, tmp_path):
+    from ray.job_submission import JobStatus, JobSubmissionClient
+
+    env, info = head
+    token = (tmp_path / "home" / ".ray" / "auth_token").read_text().strip()
+    client = JobSubmissionClient(info["dashboard"], headers={"Authorization": f"Bearer {token}"})
+    study = make_study(tmp_path / "results", write_tiny(tmp_path / "tiny"), modes=("standard",))
+    work = tmp_path / "work"
+    submit(env, info, "study", "run", str(study), "--work", str(work), command="study")
+    status, logs = wait_for(client, "study")
+    assert status == JobStatus.SUCCEEDED, logs[-3000:]
+    [state] = campaign_status(study, work)
+    assert state.status == "done", logs[-3000:]
+    assert {p.name for p in (study.parent / "standard-seed0").iterdir()} >= {"config.yaml", "train-log.parquet"}
+    # The run joined the job's cluster through the RAY_ADDRESS the job sets, and started no Ray of its own.
+    output = (work / LEDGER / "standard-seed0.out").read_text()
+    port = info["address"].rsplit(":", 1)[1]
+    assert re.search(rf"Connecting to existing Ray cluster at address: [0-9.]+:{port}\b", output), output[-3000:]
+    assert "Started a local Ray instance" not in output
