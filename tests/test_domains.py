@@ -11,6 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from pifuzz_rllib.core import domains
+from pifuzz_rllib.io.domain_check import play
 
 NAMES = ["goto-object", "dynamic-obstacles", "lunar-lander", "bipedal", "intersection", "highway"]
 REPLAY = 50
@@ -32,17 +33,6 @@ def walk(d, env, depth: int, rng: np.random.Generator, seed: int):
         if term or trunc:
             obs, _ = env.reset(seed=int(rng.integers(2**31)))
     return obs
-
-
-def play(env, actions) -> list[tuple]:
-    """Apply ``actions`` until the episode ends; every step's full outcome."""
-    out = []
-    for a in actions:
-        obs, r, term, trunc, _ = env.step(a)
-        out.append((np.asarray(obs).tobytes(), float(r), bool(term), bool(trunc)))
-        if term or trunc:
-            break
-    return out
 
 
 def via_parquet(d, state, tmp_path) -> dict:
