@@ -107,3 +107,13 @@ runs:
   - 0.75
   - 21.94
   segments: 1
+- folder: standard-seed2
+  command: pifuzz train --config goto-object --mode standard --seed 2 --verdict return
+    --pool pool.parquet --out standard-seed2 --quiet
+  commit: 4e24637
+  date: '2026-12-18'
+  wall_seconds: 1469.5
+  load:
+  - 16.51
+  - 37.41
+  segments: 1
