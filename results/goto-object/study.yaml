@@ -117,3 +117,13 @@ runs:
   - 16.51
   - 37.41
   segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config goto-object --mode guided --seed 2 --verdict return
+    --pool pool.parquet --out guided-seed2 --quiet
+  commit: 4e24637
+  date: '2026-12-18'
+  wall_seconds: 1454.4
+  load:
+  - 16.53
+  - 37.41
+  segments: 1
