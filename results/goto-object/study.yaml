@@ -127,3 +127,13 @@ runs:
   - 16.53
   - 37.41
   segments: 1
+- folder: control-seed2
+  command: pifuzz train --config goto-object --mode control --seed 2 --verdict return
+    --pool pool.parquet --out control-seed2 --quiet
+  commit: 4e24637
+  date: '2026-12-18'
+  wall_seconds: 599.2
+  load:
+  - 3.31
+  - 22.83
+  segments: 1
