@@ -17,8 +17,14 @@ from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool, fuzz
-from pifuzz_rllib.core.oracle import OracleSettings
-from pifuzz_rllib.distributed.oracle_workers import Oracle, TestIncomplete
+from pifuzz_rllib.core.oracle import OracleSettings, PairResult
+from pifuzz_rllib.distributed.oracle_workers import (
+    Oracle,
+    TestIncomplete,
+    chunks,
+    heaviest_first,
+    pair_costs,
+)
 
 SETTINGS = OracleSettings(runs=3, seed=1, batch=8)
 
@@ -249,15 +255,47 @@ def test_a_worker_that_is_free_takes_the_pairs_a_busy_one_has_not_started(line_o
         two.shutdown()
 
 
-def test_pairs_are_dealt_in_order_in_about_eight_chunks_per_worker():
-    from pifuzz_rllib.distributed.oracle_workers import chunks
-
+def test_chunks_keep_the_order_and_shrink_to_single_pairs():
+    """Each chunk is 1 / (K x 8) of the pairs left, rounded up: 1,000 pairs on 64 workers are 244 chunks of 2
+    (while more than 512 are left), then 512 single pairs."""
+    assert [len(c) for c in chunks(list(range(20)), 1, per_worker=4)] == [5, 4, 3, 2, 2, 1, 1, 1, 1]
     ids = list(range(1000))
-    for workers, size, count in ((1, 125, 8), (2, 63, 16), (64, 2, 500)):
-        dealt = chunks(ids, workers)
-        assert [i for c in dealt for i in c] == ids
-        assert len(dealt) == count and {len(c) for c in dealt[:-1]} == {size}
+    dealt = chunks(ids, 64)
+    assert [i for c in dealt for i in c] == ids
+    assert [len(c) for c in dealt] == [2] * 244 + [1] * 512
     assert chunks(list(range(10)), 2) == [[i] for i in range(10)]
+
+
+def test_heaviest_first_orders_by_cost_with_pairs_of_no_cost_first():
+    costs = {0: 10, 1: 30, 2: 10, 4: 50, 5: 30}
+    assert heaviest_first([0, 1, 2, 3, 4, 5], costs) == [3, 4, 1, 5, 0, 2]  # 3 has no cost; ties keep their order
+    assert heaviest_first([2, 0, 1], {}) == [2, 0, 1]
+
+
+def test_a_pairs_cost_is_its_episode_steps_and_its_runs_replayed_restores():
+    def result(pair_id, runs, env_steps):
+        return PairResult(pair_id, False, {}, [0.0] * runs, [0.0] * runs, [], [], list(range(runs)), env_steps)
+
+    assert pair_costs([result(1, 3, 40), result(0, 1, 12)], replay=[5, 7]) == {1: 40 + 3 * 7, 0: 12 + 5}
+
+
+def test_the_next_test_deals_the_heaviest_pairs_first_with_the_same_results(ray_session):
+    """The first test deals in pool order (no costs yet); the second deals the pairs heaviest first by the
+    first's costs (episode steps: the line world restores without replay), and every per-pair result, in
+    pool order, is the first's."""
+    oracle = Oracle(line_pool(), workers=2, num_cpus=0.25)
+    try:
+        first_test = oracle.submit(toy.odd_trap, SETTINGS)
+        first = first_test.result(timeout=120)
+        second_test = oracle.submit(toy.odd_trap, SETTINGS)
+        second = second_test.result(timeout=120)
+    finally:
+        oracle.shutdown()
+    steps = [r.env_steps for r in first.results]
+    heaviest = sorted(range(10), key=lambda i: -steps[i])
+    assert first_test.order == list(range(10))
+    assert second_test.order == heaviest and heaviest != list(range(10))
+    assert second.results == first.results and [r.pair_id for r in second.results] == list(range(10))
 
 
 def test_a_worker_that_hangs_is_given_up_after_the_stall_timeout(line_oracles):

@@ -3,10 +3,12 @@
 The pool is put in the object store once (``ray.put``) and every worker reads
 it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test). Pairs are dealt as the test runs: the test's pair ids
-wait on a ``Dealer`` in chunks, and a worker takes the next chunk whenever a
-slot of its batch is free, so a test lasts about as long as the mean worker's
-share, not the largest fixed shard, and verdicts are those of any other split
-(the oracle's are exact per pair). ``Oracle.submit`` returns at once with a
+wait on a ``Dealer`` in chunks, heaviest first by their cost in the oracle's
+last completed test, the chunks shrinking toward the end; a worker takes the
+next chunk whenever a slot of its batch is free, so a test lasts about as long
+as the mean worker's share, not the largest fixed shard, and verdicts are those
+of any other split or order (a pair's runs depend on its seeds, not on its
+worker or its turn). ``Oracle.submit`` returns at once with a
 ``PendingTest``; training keeps going and collects the result when
 ``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
 cluster nodes that offer it, so oracle capacity scales apart from the learners;
@@ -45,14 +47,14 @@ import torch
 from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
-from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, TestResult, Work, reset_seeds
+from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, PairResult, TestResult, Work, reset_seeds
 from pifuzz_rllib.distributed.progress import Counter, on_driver_node
 from pifuzz_rllib.rllib.policy import PolicySnapshot, resolve
 
 RETRIES = 3  # worker deaths one test survives
 STALL_TIMEOUT = 900.0  # seconds without a settled pair after which a test is given up
 SHOWN_PAIRS = 30  # untested pair ids named in the error line
-CHUNKS_PER_WORKER = 8  # a test's pairs are dealt in about K x this many chunks
+CHUNKS_PER_WORKER = 8  # each chunk dealt is 1 / (K x this) of the test's pairs not yet cut
 MIN_HOLD = 4  # pairs a worker may hold unsettled at least (8 episodes a policy call)
 PLACE_GRACE_S = 10.0  # how long, after a node was lost, a replacement may take to be placed before its shard moves
 # What a lost worker (killed, out of memory, its node gone) looks like to the driver.
@@ -135,9 +137,33 @@ class OracleWorker:
 
 
 def chunks(pair_ids: list[int], workers: int, per_worker: int = CHUNKS_PER_WORKER) -> list[list[int]]:
-    """``pair_ids`` in order, cut into about ``workers * per_worker`` chunks of equal size (at least one pair)."""
-    size = max(1, math.ceil(len(pair_ids) / (workers * per_worker)))
-    return [pair_ids[i : i + size] for i in range(0, len(pair_ids), size)]
+    """``pair_ids`` in order, cut into chunks that shrink as guided self-scheduling's do: each holds
+    1 / (``workers * per_worker``) of the pairs not yet cut, rounded up, so the first are a
+    ``workers * per_worker``-th of the pool and the last are single pairs."""
+    cut, start = [], 0
+    while start < len(pair_ids):
+        size = math.ceil((len(pair_ids) - start) / (workers * per_worker))
+        cut.append(pair_ids[start : start + size])
+        start += size
+    return cut
+
+
+def replay_per_run(pool: Pool) -> list[int]:
+    """Per pair of ``pool``, the env steps one run replays to restore its s and s' (``Domain.replay_steps``)."""
+    return [pool.domain.replay_steps(a) + pool.domain.replay_steps(b) for a, b in zip(pool.s_relaxed, pool.s)]
+
+
+def pair_costs(results: list[PairResult], replay: list[int]) -> dict[int, int]:
+    """Pair id -> what the pair cost its worker, in env steps: its episodes' steps plus its runs' replayed
+    restores (``replay``: ``replay_per_run`` of the pool)."""
+    return {r.pair_id: r.env_steps + r.runs * replay[r.pair_id] for r in results}
+
+
+def heaviest_first(pair_ids: list[int], costs: dict[int, float]) -> list[int]:
+    """``pair_ids`` by ``costs``, heaviest first (ties in their given order), so the last pairs dealt are
+    the lightest. A pair without a cost comes first, in its given order: it may be heavy, and a light pair
+    dealt early costs nothing while a heavy one dealt last decides the test."""
+    return sorted(pair_ids, key=lambda i: -costs.get(i, math.inf))
 
 
 @ray.remote(num_cpus=0)
@@ -210,13 +236,16 @@ class _Shard:
 
 
 class PendingTest:
-    """A test in flight; ``ready()`` polls it, ``result()`` gathers it (retrying shards of lost workers)."""
+    """A test in flight; ``ready()`` polls it, ``result()`` gathers it (retrying shards of lost workers).
+
+    ``order``: the pair ids in the order they are dealt.
+    """
 
     def __init__(
-        self, oracle: Oracle, args: tuple, shards: list[_Shard], pair_ids: list[int], name: str, counter, retries: int
+        self, oracle: Oracle, args: tuple, shards: list[_Shard], order: list[int], name: str, counter, retries: int
     ):
         self._oracle, self._args, self._shards, self._name = oracle, args, shards, name
-        self._pair_ids = pair_ids
+        self.order = order
         self._counter, self._retries, self.deaths, self.moved = counter, retries, 0, 0
         self._started = time.perf_counter()
         self._progress_at, self._base = time.monotonic(), self._count()
@@ -350,14 +379,16 @@ class PendingTest:
         while not self._poll(0.5):
             n = self._settled_now()
             if progress is not None and n is not None:
-                progress(min(n, len(self._pair_ids)))
+                progress(min(n, len(self.order)))
             now = time.monotonic()
             if now - self._progress_at > stall:
                 raise self._incomplete(f"no pair was settled for {stall:g} s (a worker hangs or cannot be placed)")
             if deadline is not None and now > deadline:
                 raise self._incomplete(f"not done within {timeout:g} s")
         self._forget()
-        return self._merged()
+        merged = self._merged()
+        self._oracle.remember(merged.results)
+        return merged
 
     def _forget(self) -> None:
         _, _, dealer, test, _, _, _ = self._args
@@ -384,8 +415,8 @@ class PendingTest:
 
     def _incomplete(self, why: str) -> TestIncomplete:
         self._forget()
-        untested = sorted(set(self._pair_ids) - set(self.tested))
-        total = len(self._pair_ids)
+        untested = sorted(set(self.order) - set(self.tested))
+        total = len(self.order)
         return TestIncomplete(
             f"test of {self._name}: {why}; {len(untested)} of {total} pairs not tested: {pair_list(untested)}",
             self._merged(),
@@ -422,6 +453,8 @@ class Oracle:
         which a test is given up."""
         self.pool, self.retries, self.stall_timeout = pool, retries, stall_timeout
         self.pair_ids = list(range(len(pool)))
+        self._replay = replay_per_run(pool)
+        self.costs: dict[int, int] = {}  # pair id -> its cost in the last completed test (pair_costs)
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
         # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
         self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
@@ -521,7 +554,8 @@ class Oracle:
         ``policy``: a callable, ``MODULE:FUNCTION``, a checkpoint path or a
         ``PolicySnapshot``. ``reset_episodes`` episodes from ordinary initial
         states (seeds spawned from ``settings.seed``) estimate the expected reward.
-        Workers count the pairs they settle on the oracle's counter: ``PendingTest.result`` tells its
+        The pairs are dealt heaviest first by ``costs`` (``PendingTest.order``); the result lists them in pool
+        order. Workers count the pairs they settle on the oracle's counter: ``PendingTest.result`` tells its
         ``progress`` callback and notices a stall (``progress`` is kept for callers that set it; the count is
         always kept).
         """
@@ -533,14 +567,20 @@ class Oracle:
             raise PifuzzError(self.no_workers_left())
         starts = list(enumerate(reset_seeds(settings.seed, reset_episodes)))
         test, self._tests = self._tests, self._tests + 1
-        dealt = chunks(self.pair_ids, k)
+        dealt = chunks(heaviest_first(self.pair_ids, self.costs), k)
         ray.get(self._dealer.deal.remote(test, dealt))  # dealt before a worker asks
         shards = [_Shard(i, w, starts[i::k]) for i, w in enumerate(self.workers)]
         # D travels as a ref inside a list: a worker fetches it once, a new worker again. A worker holds about a
-        # chunk: on one core its pairs advance together, so holding more would only keep them from the others.
+        # chunk (the first, the largest): on one core its pairs advance together, so holding more would only
+        # keep them from the others.
         hold = None if k == 1 or not dealt else max(len(dealt[0]), MIN_HOLD)
         args = ([self._pool_ref], source, self._dealer, test, hold, settings, name)
-        return PendingTest(self, args, shards, self.pair_ids, name, self._counter, self.retries)
+        order = [i for chunk in dealt for i in chunk]  # as the dealer holds them
+        return PendingTest(self, args, shards, order, name, self._counter, self.retries)
+
+    def remember(self, results: list[PairResult]) -> None:
+        """Keep the cost of each pair of a completed test: the next test deals the heaviest first."""
+        self.costs.update(pair_costs(results, self._replay))
 
     def test(self, policy: Any, settings: OracleSettings, reset_episodes: int = 0, name: str = "policy") -> TestResult:
         """Test ``policy`` and wait for the result."""
