@@ -16,12 +16,13 @@ ratios (b)/(a) and (c)/(a), the slowest shard against the mean (imbalance), the 
 per worker, the policy once per test, the results back) and the driver's gather time (from the moment every
 shard is done to the assembled result). Then a projection to 8, 16 and 64 workers on a pool of
 ``--project-pairs`` pairs from (a)'s per-pair costs: a model, not a measurement. Its rows deal the pairs
-as ``Oracle`` does (``chunks`` of ``heaviest_first``), keyed (i) by the same costs (a policy that did not
-change between tests: the upper bound) and (ii) by the costs of another policy on the same pool (the
-lunar-lander config's PPO module with fresh, seeded weights: a policy that changed entirely), and, for
-comparison, in pool order (an oracle's first test), in the equal chunks of pool order dealt before, and
-in fixed interleaved shards. A worker's load is its pairs' episode steps plus their replayed restore
-steps, each weighed by its CPU time against an episode step's (measured here, in the driver).
+as ``Oracle`` does (``chunks`` of ``heaviest_first``), keyed by the steps a run replays (an oracle's first
+test), (i) by the same costs (a policy that did not change between tests: the upper bound) and (ii) by the
+costs of another policy on the same pool (the lunar-lander config's PPO module with fresh, seeded
+weights: a policy that changed entirely), and, for comparison, in pool order (the chunks alone), in the
+equal chunks of pool order dealt before, and in fixed interleaved shards. A worker's load is its pairs'
+episode steps plus their replayed restore steps, these weighed by their CPU time against an episode
+step's (measured here, in the driver; the keys count both alike, as ``pair_costs`` does).
 
 The policy is Gymnasium's lunar-lander heuristic (a Python callable), or an RLlib checkpoint. The bytes of
 the weights a training run sends per test are those of the lunar-lander config's PPO module (built, not
@@ -60,7 +61,8 @@ NAMES = {"a": "(a) 1 worker, one node", "b": "(b) 2 workers, one node", "c": "(c
 DEALINGS = {  # the projection's rows: dealing, key of heaviest_first
     "fixed shards": ("fixed", None),
     "pool order, equal chunks (before)": ("before", None),
-    "pool order (a first test)": ("pool", None),
+    "pool order, shrinking chunks": ("pool", None),
+    "heaviest first by replay steps (a first test)": ("heaviest", "replay"),
     "heaviest first by the same costs (i)": ("heaviest", "pair_costs"),
     "heaviest first by another policy's costs (ii)": ("heaviest", "other_costs"),
 }
@@ -136,8 +138,8 @@ def imbalance(loads: list[float], pairs: int, workers: int, dealing: str, key: l
     """The busiest worker's load over the mean worker's, for ``pairs`` pairs: the measured pairs (``loads``,
     in pool order) themselves, or for more pairs a resample of them. ``dealing``: "fixed", ``workers`` fixed
     interleaved shards; else chunks, each to the worker that is free first: "before", ``equal_chunks`` in
-    pool order; "pool", ``chunks`` in pool order (an oracle's first test); "heaviest", ``chunks`` of
-    ``heaviest_first`` by ``key`` (per measured pair), as ``Oracle`` deals a test after the first.
+    pool order; "pool", ``chunks`` in pool order; "heaviest", ``chunks`` of
+    ``heaviest_first`` by ``key`` (per measured pair), as ``Oracle`` deals.
     ``workers`` / imbalance bounds the speed-up, however free the cores."""
     picks = list(range(len(loads))) if pairs == len(loads) else np.random.default_rng(0).choice(len(loads), pairs)
     load = [loads[i] for i in picks]
@@ -260,7 +262,7 @@ def main() -> None:
     print(f"\nbytes: D {pool_bytes} once per worker (first test); per test the policy {policy_bytes} (the lunar-lander")
     print(f"config's PPO weights: {weights}) to each node, the results {a['results_bytes']} back to the driver\n")
     scale = args.project_pairs / len(pool)
-    keys = {"pair_costs": a["pair_costs"], "other_costs": other}
+    keys = {"replay": replay_per_run(pool), "pair_costs": a["pair_costs"], "other_costs": other}
 
     def loads_at(w: float) -> list[float]:
         """(a)'s loads with a replayed step weighed ``w`` episode steps."""

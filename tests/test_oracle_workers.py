@@ -266,10 +266,10 @@ def test_chunks_keep_the_order_and_shrink_to_single_pairs():
     assert chunks(list(range(10)), 2) == [[i] for i in range(10)]
 
 
-def test_heaviest_first_orders_by_cost_with_pairs_of_no_cost_first():
-    costs = {0: 10, 1: 30, 2: 10, 4: 50, 5: 30}
-    assert heaviest_first([0, 1, 2, 3, 4, 5], costs) == [3, 4, 1, 5, 0, 2]  # 3 has no cost; ties keep their order
-    assert heaviest_first([2, 0, 1], {}) == [2, 0, 1]
+def test_heaviest_first_orders_by_cost_ties_in_the_given_order():
+    costs = {0: 10, 1: 30, 2: 10, 3: 60, 4: 50, 5: 30}
+    assert heaviest_first([0, 1, 2, 3, 4, 5], costs) == [3, 4, 1, 5, 0, 2]
+    assert heaviest_first([5, 4, 3, 2, 1, 0], costs) == [3, 4, 5, 1, 2, 0]
 
 
 def test_a_pairs_cost_is_its_episode_steps_and_its_runs_replayed_restores():
@@ -279,11 +279,25 @@ def test_a_pairs_cost_is_its_episode_steps_and_its_runs_replayed_restores():
     assert pair_costs([result(1, 3, 40), result(0, 1, 12)], replay=[5, 7]) == {1: 40 + 3 * 7, 0: 12 + 5}
 
 
-def test_the_next_test_deals_the_heaviest_pairs_first_with_the_same_results(ray_session):
-    """The first test deals in pool order (no costs yet); the second deals the pairs heaviest first by the
-    first's costs (episode steps: the line world restores without replay), and every per-pair result, in
-    pool order, is the first's."""
-    oracle = Oracle(line_pool(), workers=2, num_cpus=0.25)
+def replay_line_pool() -> Pool:
+    """``line_pool``'s pairs restored as if by replay: pair i at time t = 3i mod 7, so a run replays 2t steps."""
+    d, pairs = toy.ReplayLine(), toy.line_pairs(range(10))
+    s = [{**p[2], "t": 3 * i % 7} for i, p in enumerate(pairs)]
+    return Pool(domain=d, s_relaxed=[d.relax(x, None) for x in s], s=s, obs=np.zeros((10, 2), dtype=np.float32))
+
+
+def test_tests_deal_the_heaviest_pairs_first_with_the_results_of_pool_order(ray_session):
+    """The first test deals by the steps a run replays (t = 0, 3, 6, 2, 5, 1, 4, 0, 3, 6), the second by the
+    first's costs (episode steps + runs x 2t); every per-pair result, in pool order, is that of one runner
+    testing the pairs in pool order."""
+    from pifuzz_rllib.core.oracle import LockstepRunner
+    from pifuzz_rllib.rllib.policy import resolve
+
+    pool = replay_line_pool()
+    alone = LockstepRunner(pool.domain, resolve(toy.odd_trap), SETTINGS).test(
+        (i, a, b) for i, (a, b) in enumerate(zip(pool.s_relaxed, pool.s))
+    )
+    oracle = Oracle(pool, workers=2, num_cpus=0.25)
     try:
         first_test = oracle.submit(toy.odd_trap, SETTINGS)
         first = first_test.result(timeout=120)
@@ -291,11 +305,12 @@ def test_the_next_test_deals_the_heaviest_pairs_first_with_the_same_results(ray_
         second = second_test.result(timeout=120)
     finally:
         oracle.shutdown()
-    steps = [r.env_steps for r in first.results]
-    heaviest = sorted(range(10), key=lambda i: -steps[i])
-    assert first_test.order == list(range(10))
-    assert second_test.order == heaviest and heaviest != list(range(10))
-    assert second.results == first.results and [r.pair_id for r in second.results] == list(range(10))
+    assert first_test.order == [2, 9, 4, 6, 1, 8, 3, 5, 0, 7]
+    cost = [r.env_steps + r.runs * 2 * (3 * r.pair_id % 7) for r in first.results]
+    by_cost = sorted(range(10), key=lambda i: -cost[i])
+    assert second_test.order == by_cost and by_cost != first_test.order
+    assert first.results == second.results == alone
+    assert [r.pair_id for r in second.results] == list(range(10))
 
 
 def test_a_worker_that_hangs_is_given_up_after_the_stall_timeout(line_oracles):

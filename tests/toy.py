@@ -87,6 +87,16 @@ class Line(Domain):
         return {**state, "x": int(state["x"]) + 1}
 
 
+@dataclasses.dataclass(frozen=True)
+class ReplayLine(Line):
+    """The line world as if a restore replayed the ``t`` steps taken (``replay_steps``; it still copies)."""
+
+    name: ClassVar[str] = "replay-line"
+
+    def replay_steps(self, state) -> int:
+        return int(state["t"])
+
+
 class DriftWorld(LineWorld):
     action_space = gym.spaces.Box(-1.0, 3.0, shape=(1,), dtype=np.float32)
 

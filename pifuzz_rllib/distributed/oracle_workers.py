@@ -4,7 +4,8 @@ The pool is put in the object store once (``ray.put``) and every worker reads
 it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test). Pairs are dealt as the test runs: the test's pair ids
 wait on a ``Dealer`` in chunks, heaviest first by their cost in the oracle's
-last completed test, the chunks shrinking toward the end; a worker takes the
+last completed test (before the first, by their restores' replay steps), the
+chunks shrinking toward the end; a worker takes the
 next chunk whenever a slot of its batch is free, so a test lasts about as long
 as the mean worker's share, not the largest fixed shard, and verdicts are those
 of any other split or order (a pair's runs depend on its seeds, not on its
@@ -160,10 +161,9 @@ def pair_costs(results: list[PairResult], replay: list[int]) -> dict[int, int]:
 
 
 def heaviest_first(pair_ids: list[int], costs: dict[int, float]) -> list[int]:
-    """``pair_ids`` by ``costs``, heaviest first (ties in their given order), so the last pairs dealt are
-    the lightest. A pair without a cost comes first, in its given order: it may be heavy, and a light pair
-    dealt early costs nothing while a heavy one dealt last decides the test."""
-    return sorted(pair_ids, key=lambda i: -costs.get(i, math.inf))
+    """``pair_ids`` by their ``costs`` (every pair's), heaviest first, ties in their given order: the last
+    pairs dealt are the lightest."""
+    return sorted(pair_ids, key=lambda i: -costs[i])
 
 
 @ray.remote(num_cpus=0)
@@ -454,7 +454,10 @@ class Oracle:
         self.pool, self.retries, self.stall_timeout = pool, retries, stall_timeout
         self.pair_ids = list(range(len(pool)))
         self._replay = replay_per_run(pool)
-        self.costs: dict[int, int] = {}  # pair id -> its cost in the last completed test (pair_costs)
+        # Pair id -> its cost in the last completed test (pair_costs). Before the first: the steps a run replays,
+        # known from the state records and the least a pair costs; on lunar-lander they rank the pairs well
+        # enough to beat pool order (docs/performance.md), and where restores copy they leave pool order.
+        self.costs: dict[int, int] = dict(enumerate(self._replay))
         self._pool_ref = ray.put((pool.s_relaxed, pool.s))
         # Ray does not restart a worker: a test replaces a dead one itself, so that deaths count per test.
         self._options = {"num_cpus": num_cpus, "resources": resources or {}, "max_restarts": 0}
