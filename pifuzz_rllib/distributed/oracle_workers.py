@@ -5,13 +5,12 @@ it from there on its first test; a test sends only the policy (a weight snapshot
 is put once per test). Pairs are dealt as the test runs: the test's pair ids
 wait on a ``Dealer`` in chunks, heaviest first by their cost in the oracle's
 last completed test (before the first, by their restores' replay steps), the
-chunks shrinking toward the end; a worker takes the
-next chunk whenever a slot of its batch is free, so a test lasts about as long
-as the mean worker's share, not the largest fixed shard, and verdicts are those
-of any other split or order (a pair's runs depend on its seeds, not on its
-worker or its turn). ``Oracle.submit`` returns at once with a
-``PendingTest``; training keeps going and collects the result when
-``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
+chunks shrinking toward the end; a worker takes the next chunk whenever a slot
+of its batch is free, so a test lasts about as long as the mean worker's share,
+not the largest fixed shard, and verdicts are those of any other split or order
+(a pair's runs depend on its seeds, not on its worker or its turn).
+``Oracle.submit`` returns at once with a ``PendingTest``; training keeps going
+and collects the result when ``ready()``. ``resources`` (e.g. ``{"oracle": 1}``) places the workers on the
 cluster nodes that offer it, so oracle capacity scales apart from the learners;
 each worker's node is recorded in the test's result.
 
