@@ -117,13 +117,40 @@ def check_domain(path: Path, meta: dict[str, str], domain: Domain) -> None:
         )
 
 
+def with_new_fields(column: pa.ChunkedArray, expected: pa.DataType) -> pa.ChunkedArray:
+    """A struct ``column`` written before nullable fields were added to its type, given them as nulls; any other
+    column as it is."""
+    have = column.type
+    if not (pa.types.is_struct(have) and pa.types.is_struct(expected)) or have == expected:
+        return column
+    old = {f.name: f for f in have}
+    if any(old.get(f.name, f).type != f.type or (f.name not in old and not f.nullable) for f in expected):
+        return column
+    if set(old) - set(expected.names):
+        return column
+    chunks = [
+        pa.StructArray.from_arrays(
+            [c.field(f.name) if f.name in old else pa.nulls(len(c), f.type) for f in expected],
+            fields=list(expected),
+            mask=c.is_null() if c.null_count else None,
+        )
+        for c in column.chunks
+    ]
+    return pa.chunked_array(chunks, type=expected)
+
+
 def read_parquet(path: str | Path, schema: pa.Schema | None) -> pa.Table:
-    """The table at ``path``, whose columns must be exactly ``schema``'s (if given)."""
+    """The table at ``path``, whose columns must be exactly ``schema``'s (if given; a record column written before
+    nullable fields were added to its type reads with them null, ``with_new_fields``)."""
     path = Path(path)
     try:
         table = pq.read_table(path)
     except READ_ERRORS as e:
         raise unreadable(path, e) from None
+    if schema is not None and table.schema.names == schema.names:
+        columns = [with_new_fields(table.column(f.name), f.type) for f in schema]
+        fields = [field.with_type(c.type) for field, c in zip(table.schema, columns)]
+        table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=table.schema.metadata))
     if schema is not None and not table.schema.remove_metadata().equals(schema):
         kind = pifuzz_metadata(table.schema).get("kind", "pifuzz")
         raise PifuzzError(f"{path}: columns do not match the {kind} schema")

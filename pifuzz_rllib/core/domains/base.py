@@ -65,9 +65,10 @@ def rng_from_record(rec: StateRecord) -> np.random.Generator:
     return np.random.Generator(bg)
 
 
-def _time_limit(env: gym.Env) -> gym.wrappers.TimeLimit | None:
+def find_wrapper(env: gym.Env, cls: type[gym.Wrapper]) -> Any:
+    """The outermost wrapper of type ``cls`` in ``env``'s wrapper stack, or None."""
     while isinstance(env, gym.Wrapper):
-        if isinstance(env, gym.wrappers.TimeLimit):
+        if isinstance(env, cls):
             return env
         env = env.env
     return None
@@ -75,24 +76,21 @@ def _time_limit(env: gym.Env) -> gym.wrappers.TimeLimit | None:
 
 def elapsed_steps(env: gym.Env) -> int:
     """The ``TimeLimit`` wrapper's step counter, or -1 if there is none."""
-    tl = _time_limit(env)
+    tl = find_wrapper(env, gym.wrappers.TimeLimit)
     return -1 if tl is None else int(tl._elapsed_steps or 0)
 
 
 def set_elapsed_steps(env: gym.Env, steps: int) -> None:
     """Set the ``TimeLimit`` step counter recorded by ``elapsed_steps``."""
-    tl = _time_limit(env)
+    tl = find_wrapper(env, gym.wrappers.TimeLimit)
     if tl is not None and steps >= 0:
         tl._elapsed_steps = int(steps)
 
 
 def was_reset(env: gym.Env) -> bool:
     """Whether ``env`` has been reset (by its ``OrderEnforcing`` wrapper, if any)."""
-    while isinstance(env, gym.Wrapper):
-        if isinstance(env, gym.wrappers.OrderEnforcing):
-            return env.has_reset
-        env = env.env
-    return True
+    order = find_wrapper(env, gym.wrappers.OrderEnforcing)
+    return True if order is None else order.has_reset
 
 
 def wrapped_observation(env: gym.Env, raw_obs: Any) -> Any:

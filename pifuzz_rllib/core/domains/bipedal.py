@@ -3,7 +3,9 @@
 State: restored exactly by seed + action replay (see ``replay``). BipedalWalker
 reuses its ``b2World`` across resets, which makes replays diverge (measured:
 from step 64), so this domain gives the env a new world before every reset,
-in the original episode and in the replay alike.
+in the original episode and in the replay alike. With ``restore_by: teleport``,
+restored without replay and nearly exactly (see ``teleport``): the hull and the
+four leg parts.
 
 Relaxation (π-fuzz): the terrain ahead of the walker is regenerated with a
 smoother roughness coefficient: the height's velocity is damped by 0.7 per
@@ -33,7 +35,8 @@ import pyarrow as pa
 from gymnasium.envs.box2d import bipedal_walker as bw
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
-from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
+from pifuzz_rllib.core.domains.replay import replay_state_type
+from pifuzz_rllib.core.domains.teleport import Box2DTeleport, teleport_fields
 from pifuzz_rllib.core.errors import NotRelaxable
 
 DEFAULT_ROUGHNESS = 0.8  # BipedalWalker's own damping of the terrain slope
@@ -89,13 +92,18 @@ def walker_observation(u: gym.Env) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True)
-class Bipedal(ReplayDomain):
+class Bipedal(Box2DTeleport):
     name: ClassVar[str] = "bipedal"
+    env_attributes: ClassVar[tuple[str, ...]] = ("game_over", "prev_shaping", "scroll")
     state_type: ClassVar[pa.StructType] = replay_state_type(
-        pa.list_(pa.float32()), terrain_y=pa.list_(pa.float64()), terrain_from=pa.int64(), hull_x=pa.float64()
+        pa.list_(pa.float32()),
+        terrain_y=pa.list_(pa.float64()),
+        terrain_from=pa.int64(),
+        hull_x=pa.float64(),
+        **teleport_fields(env_attributes),
     )
+    world_step: ClassVar[tuple[float, int, int]] = (1.0 / bw.FPS, 6 * 30, 2 * 30)
 
-    reset_undoes_override: ClassVar[bool] = True  # reset builds a new terrain
     env_id: str = "BipedalWalker-v3"
 
     def make_base_env(self) -> gym.Env:
@@ -108,6 +116,12 @@ class Bipedal(ReplayDomain):
 
     def _before_reset(self, u: gym.Env) -> None:
         fresh_world(u)
+
+    def dynamic_bodies(self, u: gym.Env) -> list:
+        return [u.hull, *u.legs]
+
+    def contact_legs(self, u: gym.Env) -> list:
+        return [u.legs[1], u.legs[3]]  # the lower legs
 
     def _override_keys(self) -> tuple[str, ...]:
         return ("terrain_y", "terrain_from")

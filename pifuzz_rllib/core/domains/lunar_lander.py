@@ -1,7 +1,9 @@
 """``lunar-lander``: Gymnasium's LunarLander-v3, discrete actions, raw 8-D observation.
 
 State: restored exactly by seed + action replay (see ``replay``); the engine
-dispersion draws continue from the replayed ``np_random``.
+dispersion draws continue from the replayed ``np_random``. With ``restore_by:
+teleport``, restored without replay and nearly exactly (see ``teleport``): the
+lander and its two legs; not with wind on.
 
 Relaxation (π-fuzz): the helipad height is redrawn from U(H/12, H/4), i.e. at
 or below the default H/4, and the rest of the terrain is redrawn with it: the
@@ -32,7 +34,8 @@ import pyarrow as pa
 from gymnasium.envs.box2d import lunar_lander as ll
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord
-from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
+from pifuzz_rllib.core.domains.replay import replay_state_type
+from pifuzz_rllib.core.domains.teleport import Box2DTeleport, teleport_fields
 from pifuzz_rllib.core.errors import NotRelaxable
 
 W = ll.VIEWPORT_W / ll.SCALE
@@ -110,19 +113,29 @@ def smooth_terrain(height: np.ndarray) -> list[float]:
 
 
 @dataclasses.dataclass(frozen=True)
-class LunarLander(ReplayDomain):
+class LunarLander(Box2DTeleport):
     name: ClassVar[str] = "lunar-lander"
+    env_attributes: ClassVar[tuple[str, ...]] = ("game_over", "prev_shaping")
     state_type: ClassVar[pa.StructType] = replay_state_type(
-        pa.int64(), helipad_y=pa.float64(), terrain_y=pa.list_(pa.float64())
+        pa.int64(), helipad_y=pa.float64(), terrain_y=pa.list_(pa.float64()), **teleport_fields(env_attributes)
     )
+    world_step: ClassVar[tuple[float, int, int]] = (1.0 / ll.FPS, 6 * 30, 2 * 30)
 
-    reset_undoes_override: ClassVar[bool] = True  # reset builds a new terrain
     env_id: str = "LunarLander-v3"
 
     def make_base_env(self) -> gym.Env:
         return gym.make(self.env_id)
 
     has_guard: ClassVar[bool] = True
+
+    def dynamic_bodies(self, u: gym.Env) -> list:
+        return [u.lander, *u.legs]
+
+    def contact_legs(self, u: gym.Env) -> list:
+        return u.legs
+
+    def _teleportable(self, u: gym.Env) -> bool:
+        return not u.enable_wind  # the wind's indices are not recorded
 
     def _override_keys(self) -> tuple[str, ...]:
         return ("helipad_y", "terrain_y")

@@ -29,7 +29,14 @@ import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 
-from pifuzz_rllib.core.domains.base import SEED_BOUND, Domain, StateRecord, elapsed_steps, set_elapsed_steps
+from pifuzz_rllib.core.domains.base import (
+    SEED_BOUND,
+    Domain,
+    StateRecord,
+    elapsed_steps,
+    find_wrapper,
+    set_elapsed_steps,
+)
 
 RECIPE = ("seed", "actions", "override_at", "elapsed_steps")
 
@@ -98,11 +105,10 @@ class ReplayRecorder(gym.Wrapper):
 
 def recorder(env: gym.Env) -> ReplayRecorder:
     """The ``ReplayRecorder`` in ``env``'s wrapper stack; ``TypeError`` if there is none."""
-    while not isinstance(env, ReplayRecorder):
-        if not isinstance(env, gym.Wrapper):
-            raise TypeError("env was not made by a replay domain's make_env()")
-        env = env.env
-    return env
+    rec = find_wrapper(env, ReplayRecorder)
+    if rec is None:
+        raise TypeError("env was not made by a replay domain's make_env()")
+    return rec
 
 
 @dataclasses.dataclass(frozen=True)
