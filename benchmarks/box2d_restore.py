@@ -11,8 +11,9 @@ linear policy, tanh(W·obs).
 (2) Drift: from ``--states`` states (random depths of rollouts, not past their end), restored by replay (exact)
     and teleported, the same actions (lunar: the heuristic's on the replayed side) while both run: the largest
     absolute observation difference over the first 100 and 1,000 steps, the first step at which it exceeds 0.01;
-    then each runs on to its end, and episodes whose end (step or outcome) differs. "bodies only" is a teleport
-    without the warm-up step and the contacts at the previous poses.
+    then each runs on to its end: episodes whose end (step or outcome) differs, and teleported ones that end with
+    the same outcome later. "bodies only" is a teleport without the warm-up step and the contacts at the
+    previous poses.
 (3) Verdict flips: ``--pairs`` pairs (s', s) built directly, s a rollout state (lunar: one that passes the
     π-fuzz guard) and s' its ``relax``, not fuzzed; the oracle (``LockstepRunner``, N = ``--runs``) tests them
     with either restore: pairs whose verdict differs, per verdict.
@@ -144,6 +145,7 @@ def drift(d_replay, tele, state: dict, how: str, seed: int) -> dict:
         "first_over": next((i + 1 for i, x in enumerate(diffs) if x > FAR), len(diffs)),
         "end_differs": ends[0] != ends[1],
         "outcome_differs": ends[0][1] != ends[1][1],
+        "ends_later": ends[0][1] == ends[1][1] and ends[1][0] > ends[0][0],
     }
 
 
@@ -217,9 +219,9 @@ def main() -> None:
         print(
             f"\n{len(starts)} start states; max |obs difference| (median / p90 / max) against replay\n\n"
             "| restore | first 100 steps | first 1,000 steps | steps compared (mean) | first step > 0.01 (median) "
-            "| end differs | outcome differs |"
+            "| end differs | outcome differs | same outcome, later |"
         )
-        print("|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|")
         for how in ("teleport", "bodies only"):
             rows = [drift(replay, tele, s, how, args.seed + i) for i, s in enumerate(starts)]
             summary = {
@@ -228,12 +230,13 @@ def main() -> None:
                 "first_over": float(np.median([r["first_over"] for r in rows])),
                 "end_differs": sum(r["end_differs"] for r in rows),
                 "outcome_differs": sum(r["outcome_differs"] for r in rows),
+                "ends_later": sum(r["ends_later"] for r in rows),
             }
             res["drift"][how] = summary
             print(
                 f"| {how} | {quantiles(summary['max_100'])} | {quantiles(summary['max_1000'])} | "
                 f"{summary['steps']:.0f} | {summary['first_over']:.0f} | {summary['end_differs']} | "
-                f"{summary['outcome_differs']} |"
+                f"{summary['outcome_differs']} | {summary['ends_later']} |"
             )
         if args.pairs:
             policy = batched(lunar_lander if name == "lunar-lander" else linear_policy(replay, args.seed))
