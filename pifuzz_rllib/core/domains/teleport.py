@@ -49,7 +49,14 @@ from pifuzz_rllib.core.domains.replay import ReplayDomain, ReplayRecorder, recor
 
 RESTORES = ("replay", "teleport")
 BODY, POSE = 6, 3  # values per body in ``bodies`` (x, y, angle, vx, vy, ω) and in ``bodies_before``
-#: Types of the env attributes a record may copy.
+#: The record fields of every teleport, and the types of the env attributes a record may copy.
+BODY_FIELDS = {
+    "bodies": pa.list_(pa.float64()),
+    "bodies_before": pa.list_(pa.float64()),
+    "awake": pa.list_(pa.bool_()),
+    "ground_contact": pa.list_(pa.bool_()),
+    "np_random": RNG_TYPE,
+}
 ATTRIBUTE_TYPES = {"game_over": pa.bool_(), "prev_shaping": pa.float64(), "scroll": pa.float64()}
 CHECK_STEPS, CHECK_AFTER = 20, 5  # random steps before and after the teleport in a start-up check trial
 CHECK_TRIALS = 3  # trials (seeds) of the start-up check
@@ -58,14 +65,7 @@ CHECK_TOLERANCE = 1e-3  # largest difference of an observation or reward the sta
 
 def teleport_fields(attributes: tuple[str, ...]) -> dict[str, pa.DataType]:
     """The (nullable) record fields of a teleport, copying the env ``attributes`` (``ATTRIBUTE_TYPES``)."""
-    return {
-        "bodies": pa.list_(pa.float64()),
-        "bodies_before": pa.list_(pa.float64()),
-        "awake": pa.list_(pa.bool_()),
-        "ground_contact": pa.list_(pa.bool_()),
-        "np_random": RNG_TYPE,
-        **{a: ATTRIBUTE_TYPES[a] for a in attributes},
-    }
+    return {**BODY_FIELDS, **{a: ATTRIBUTE_TYPES[a] for a in attributes}}
 
 
 def body_states(bodies: list) -> list[float]:
@@ -146,9 +146,8 @@ class Box2DTeleport(ReplayDomain):
 
     def snapshot(self, env: gym.Env) -> StateRecord:
         u, poser = env.unwrapped, find_wrapper(env, PoseRecorder)
-        names = teleport_fields(self.env_attributes)
         if poser is None or poser.before is None or not self._teleportable(u):
-            return {**super().snapshot(env), **dict.fromkeys(names)}
+            return {**super().snapshot(env), **dict.fromkeys([*BODY_FIELDS, *self.env_attributes])}
         bodies = self.dynamic_bodies(u)
         return {
             **super().snapshot(env),
