@@ -124,9 +124,9 @@ def with_new_fields(column: pa.ChunkedArray, expected: pa.DataType) -> pa.Chunke
     if not (pa.types.is_struct(have) and pa.types.is_struct(expected)) or have == expected:
         return column
     old = {f.name: f for f in have}
-    if any(old.get(f.name, f).type != f.type or (f.name not in old and not f.nullable) for f in expected):
-        return column
-    if set(old) - set(expected.names):
+    if set(old) - set(expected.names) or any(
+        old.get(f.name, f).type != f.type or (f.name not in old and not f.nullable) for f in expected
+    ):
         return column
     chunks = [
         pa.StructArray.from_arrays(
