@@ -188,16 +188,7 @@ class GuidedTraining:
         self.store_name = f"pifuzz-bugs-{os.getpid()}-{id(self)}"
         self.store = get_or_create_bug_store(self.store_name, self.domain, lifetime=None)
         self.algo = algo_config.build_algo()
-        o = run.oracle
-        self.oracle = Oracle(
-            self.pool,
-            workers=o.workers,
-            num_cpus=o.num_cpus,
-            resources=o.resources,
-            retries=o.retries,
-            stall_timeout=o.stall_timeout_s,
-            start_timeout=o.start_timeout,
-        )
+        self.oracle = Oracle.from_config(self.pool, run.oracle)
         self.settings = run.oracle.settings(run.seed)
         self.tb = SummaryWriter(str(self.out / "tb"))
         if ckpt is not None:

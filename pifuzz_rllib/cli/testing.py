@@ -60,15 +60,7 @@ def _test(args: argparse.Namespace) -> None:
     if callable(source):  # a checkpoint's module was checked against the pool's spaces when it was read
         probe_policy(batched(source), pool.obs[:64], env.action_space, f"policy {args.policy}", pool.domain.name)
     start_ray(args.address)
-    oracle = Oracle(
-        pool,
-        workers=oracle_config.workers,
-        num_cpus=oracle_config.num_cpus,
-        resources=oracle_config.resources,
-        retries=oracle_config.retries,
-        stall_timeout=oracle_config.stall_timeout_s,
-        start_timeout=oracle_config.start_timeout,
-    )
+    oracle = Oracle.from_config(pool, oracle_config)
     try:
         with tqdm(total=len(pool), desc=f"test {pool.domain.name}", unit="pair", disable=args.quiet) as bar:
             pending = oracle.submit(

@@ -44,6 +44,7 @@ from typing import Any
 import ray
 import torch
 
+from pifuzz_rllib.core.config import OracleConfig
 from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import Incomplete, PifuzzError
 from pifuzz_rllib.core.fuzzer import Pool
@@ -479,6 +480,19 @@ class Oracle:
             )
         self.nodes: dict = dict(zip(self.workers, ray.get(nodes)))  # where each worker runs (None: not known yet)
         self.lost_nodes: set[str] = set()
+
+    @classmethod
+    def from_config(cls, pool: Pool, config: OracleConfig) -> Oracle:
+        """The oracle a run config's ``oracle`` section describes."""
+        return cls(
+            pool,
+            workers=config.workers,
+            num_cpus=config.num_cpus,
+            resources=config.resources,
+            retries=config.retries,
+            stall_timeout=config.stall_timeout_s,
+            start_timeout=config.start_timeout,
+        )
 
     def successor(self, dead):
         """The worker in the place of ``dead``: a new one (or the one another test made already), or None if
