@@ -72,3 +72,13 @@ runs:
   commit: 654c8af
   date: '2026-12-17'
   wall_seconds: 4621.0
+- folder: guided-return-seed1
+  command: pifuzz train --config lunar-lander --mode guided --seed 1 --verdict return
+    --pool lunar-guard.parquet --out guided-return-seed1 --quiet
+  commit: 2fb69ef-dirty, 6c7c434
+  date: '2026-12-18'
+  wall_seconds: 2001.8
+  load:
+  - 0.39
+  - 15.54
+  segments: 2
