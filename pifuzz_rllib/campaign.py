@@ -44,6 +44,7 @@ import yaml
 
 import pifuzz_rllib
 from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.domains import domain_class
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.atomic import write_text
 from pifuzz_rllib.io.runs import (
@@ -242,6 +243,17 @@ class StudyRunner:
         self.parallel, self.address, self.commit, self.log = parallel, address, commit, log
         self.code = code_commit()
         self.stopping = False
+        self._import_domains()
+
+    def _import_domains(self) -> None:
+        """Read every planned run's config and every study's domain of the results folder now: their modules are
+        imported at the start, so a run finishing hours later meets the code the runner started with, not a
+        checkout changed meanwhile (and a bad config fails before any run)."""
+        for planned in self.study.plan:
+            load_config(planned.config or self.study_config())
+        for path in sorted(self.study_dir.parent.glob("*/study.yaml")):
+            with contextlib.suppress(PifuzzError):  # another study's problems are its own runner's
+                domain_class(read_study(path)[1].domain)
 
     def run(self) -> list[str]:
         """Run until every planned run is finished (or failed); returns the folders that failed."""
@@ -260,6 +272,9 @@ class StudyRunner:
         _, study = read_study(self.study_path)
         todo = [p for p in study.plan if run_state(self.study_dir, study, self.work, p).status != "done"]
         self.log(f"{self.study_path}: {len(study.plan) - len(todo)} of {len(study.plan)} planned runs done")
+        for planned in [p for p in todo if self._finished(p)]:  # finished, but the runner stopped before recording
+            todo.remove(planned)
+            self._record(planned, read_ledger(self.work / LEDGER / f"{planned.folder}.yaml"))
         running: list[Running] = []
         failed: list[str] = []
         while (todo or running) and not self.stopping:
@@ -273,7 +288,7 @@ class StudyRunner:
                 running.remove(r)
                 r.heartbeat(force=True)
                 if r.proc.returncode == 0 and self._finished(r.planned):
-                    self._record(r)
+                    self._record(r.planned, r.ledger)
                 else:
                     failed.append(r.planned.folder)
                     self.log(
@@ -312,13 +327,18 @@ class StudyRunner:
         return study.domain
 
     def _finished(self, planned: PlannedRun) -> bool:
+        """Whether the run's work folder holds all of it: the train log's last row is iteration L (written after the
+        run's last test was folded in) and the newest checkpoint is L's."""
         out = self.work / planned.folder
+        if not (out / TRAIN_LOG).exists() or not (out / CONFIG).exists():
+            return False
         config = load_config(out / CONFIG, import_plugins=False)
         rows = read_train_log(out / TRAIN_LOG, config.domain.build())
-        return bool(rows) and rows[-1]["iteration"] == config.train.iterations
+        ckpt, last = latest_checkpoint(out), config.train.iterations
+        return bool(rows) and rows[-1]["iteration"] == last and getattr(ckpt, "name", "") == f"iteration_{last:06d}"
 
-    def _record(self, r: Running) -> None:
-        planned, out = r.planned, self.work / r.planned.folder
+    def _record(self, planned: PlannedRun, ledger: dict) -> None:
+        out = self.work / planned.folder
         target = self.study_dir / planned.folder
         tmp = self.study_dir / f".{planned.folder}.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
@@ -329,7 +349,7 @@ class StudyRunner:
         if target.exists():
             shutil.rmtree(target)
         os.replace(tmp, target)
-        segments = r.ledger["segments"]
+        segments = ledger["segments"]
         command = train_command(planned, planned.config or self.study_config(), self.study.pool, planned.folder)
         entry = {
             "folder": planned.folder,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import psutil
 import pytest
 import yaml
 
-from pifuzz_rllib.campaign import status
+from pifuzz_rllib.campaign import LEDGER, status
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.fuzzer import fuzz
@@ -151,6 +152,35 @@ def test_a_study_killed_mid_run_resumes_and_records_only_finished_runs(cut_study
     assert [r["iteration"] for r in resumed] == [1, 2, 3, 4]
     assert "<!-- generated: dynamic-obstacles/final -->" in (study.parent.parent / "RESULTS.md").read_text()
     assert main(["score", str(study.parent / "guided-seed0"), "--episodes", "2"]) == 0  # the final policy, typed
+
+
+def test_runs_finished_on_disk_but_not_recorded_are_recorded_without_running_them(tmp_path, cut_study):
+    """The runner stopped after a run's last checkpoint and before recording it: the next start records it."""
+    study, work, _, _ = cut_study
+    raw = yaml.safe_load(study.read_text())
+    copy = tmp_path / "results" / "dynamic-obstacles"
+    copy.mkdir(parents=True)
+    shutil.copy2(study.parent / "pool.parquet", copy / "pool.parquet")
+    (copy / "study.yaml").write_text(yaml.safe_dump({**raw, "runs": []}, sort_keys=False))
+    outputs = {p.name: p.read_bytes() for p in (work / LEDGER).glob("*.out")}
+    again = runner(copy / "study.yaml", work)
+    out, _ = again.communicate(timeout=300)
+    assert again.returncode == 0, out
+    assert "started" not in out and "resumed" not in out, out
+    assert {p.name: p.read_bytes() for p in (work / LEDGER).glob("*.out")} == outputs  # no pifuzz train ran
+    assert [s.status for s in status(copy / "study.yaml", work)] == ["done", "done"]
+    for folder in ("standard-seed0", "guided-seed0"):
+        assert rows(copy / folder) == rows(study.parent / folder)
+
+
+def test_a_planned_config_that_cannot_be_read_stops_the_runner_before_any_run(tmp_path, tiny_pool, capsys):
+    study = make_study(tmp_path / "r", tiny_pool)
+    raw = yaml.safe_load(study.read_text())
+    raw["plan"][1]["config"] = str(tmp_path / "missing.yaml")
+    study.write_text(yaml.safe_dump(raw, sort_keys=False))
+    assert main(["study", "run", str(study), "--work", str(tmp_path / "w")]) == EXIT_BAD_INPUT
+    assert "missing.yaml" in capsys.readouterr().err
+    assert not (tmp_path / "w" / "standard-seed0").exists()  # the first run was not started either
 
 
 @pytest.mark.slow
