@@ -82,3 +82,13 @@ runs:
   - 0.39
   - 15.54
   segments: 2
+- folder: guided-return-seed2
+  command: pifuzz train --config lunar-lander --mode guided --seed 2 --verdict return
+    --pool lunar-guard.parquet --out guided-return-seed2 --quiet
+  commit: 2fb69ef-dirty, 6c7c434
+  date: '2026-12-18'
+  wall_seconds: 2471.3
+  load:
+  - 0.44
+  - 15.54
+  segments: 2
