@@ -92,3 +92,13 @@ runs:
   - 0.44
   - 15.54
   segments: 2
+- folder: control-return-seed0
+  command: pifuzz train --config lunar-lander --mode control --seed 0 --verdict return
+    --pool lunar-guard.parquet --out control-return-seed0 --quiet
+  commit: 6c7c434
+  date: '2026-12-18'
+  wall_seconds: 1834.1
+  load:
+  - 2.21
+  - 13.79
+  segments: 1
