@@ -102,3 +102,13 @@ runs:
   - 2.21
   - 13.79
   segments: 1
+- folder: control-return-seed1
+  command: pifuzz train --config lunar-lander --mode control --seed 1 --verdict return
+    --pool lunar-guard.parquet --out control-return-seed1 --quiet
+  commit: 6c7c434
+  date: '2026-12-18'
+  wall_seconds: 1725.1
+  load:
+  - 4.57
+  - 8.73
+  segments: 1
