@@ -112,3 +112,13 @@ runs:
   - 4.57
   - 8.73
   segments: 1
+- folder: control-return-seed2
+  command: pifuzz train --config lunar-lander --mode control --seed 2 --verdict return
+    --pool lunar-guard.parquet --out control-return-seed2 --quiet
+  commit: 6c7c434
+  date: '2026-12-18'
+  wall_seconds: 1015.6
+  load:
+  - 2.7
+  - 8.19
+  segments: 1
