@@ -42,6 +42,7 @@ W = ll.VIEWPORT_W / ll.SCALE
 H = ll.VIEWPORT_H / ll.SCALE
 CHUNKS = 11
 CHUNK_X = [W / (CHUNKS - 1) * i for i in range(CHUNKS)]
+WORLD_STEP = (1.0 / ll.FPS, 6 * 30, 2 * 30)  # LunarLander's own world step: time, velocity and position iterations
 PAD = range(CHUNKS // 2 - 2, CHUNKS // 2 + 3)  # chunk heights set to the helipad's
 
 
@@ -104,7 +105,7 @@ def physics_step(u: gym.Env, action: int) -> None:
         u.lander.ApplyLinearImpulse(
             (-ox * ll.SIDE_ENGINE_POWER * s_power, -oy * ll.SIDE_ENGINE_POWER * s_power), impulse_pos, True
         )
-    u.world.Step(1.0 / ll.FPS, 6 * 30, 2 * 30)
+    u.world.Step(*WORLD_STEP)
 
 
 def smooth_terrain(height: np.ndarray) -> list[float]:
@@ -119,7 +120,7 @@ class LunarLander(Box2DTeleport):
     state_type: ClassVar[pa.StructType] = replay_state_type(
         pa.int64(), helipad_y=pa.float64(), terrain_y=pa.list_(pa.float64()), **teleport_fields(env_attributes)
     )
-    world_step: ClassVar[tuple[float, int, int]] = (1.0 / ll.FPS, 6 * 30, 2 * 30)
+    world_step: ClassVar[tuple[float, int, int]] = WORLD_STEP
 
     env_id: str = "LunarLander-v3"
 
