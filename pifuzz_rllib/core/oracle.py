@@ -41,7 +41,7 @@ from collections.abc import Callable, Iterable, Sequence
 import gymnasium as gym
 import numpy as np
 
-from pifuzz_rllib.core.domains.base import OUTCOMES, SUCCESS, Domain, StateRecord
+from pifuzz_rllib.core.domains.base import OUTCOMES, SUCCESS, BatchEnvs, Domain, StateRecord
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.policies import BatchPolicy
 
@@ -328,6 +328,7 @@ class LockstepRunner:
         """``envs``: a list of the domain's envs to reuse (grown as needed), e.g. across tests."""
         self.domain, self.policy, self.settings, self.name = domain, policy, settings, name
         self._envs = [] if envs is None else envs
+        self._sim: BatchEnvs | bool | None = None  # the domain's batched simulator (False: it has none)
         self.work = Work()
 
     def _env(self, slot: int) -> gym.Env:
@@ -367,6 +368,11 @@ class LockstepRunner:
 
     def _run(self, scheduler) -> None:
         """Step every live episode in lockstep until the scheduler has no more."""
+        if self._sim is None:
+            self._sim = self.domain.batch(self.settings.batch) or False
+        if self._sim:
+            self._run_batched(scheduler, self._sim)
+            return
         st = self.settings
         live: dict[int, _Episode] = {}  # slot -> episode
         free = list(range(st.batch))[::-1]
@@ -407,7 +413,49 @@ class LockstepRunner:
                     ep.obs = np.asarray(obs, dtype=np.float32)
             refill()
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:
+    def _run_batched(self, scheduler, sim: BatchEnvs) -> None:
+        """``_run`` on a domain's batched simulator: all live episodes step in one call."""
+        st = self.settings
+        live: dict[int, _Episode] = {}
+        free = list(range(st.batch))[::-1]
+
+        def refill() -> None:
+            while len(free) >= scheduler.width:
+                run = scheduler.next_run()
+                if run is None:
+                    return
+                for state, seed, tag in run:
+                    slot = free.pop()
+                    if state is None:
+                        obs = sim.reset(slot, seed)
+                    else:
+                        obs = sim.restore(slot, state, seed=seed)
+                        self.work.restores += 1
+                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
+
+        refill()
+        while live:
+            slots = np.array(list(live))
+            actions = self._act(np.stack([live[k].obs for k in slots]), sim.action_space)
+            obs, rewards, term, trunc = sim.step(slots, actions)
+            ended = term | trunc
+            outcomes = dict(zip(slots[ended].tolist(), sim.outcomes(slots[ended], term[ended])))
+            for j, k in enumerate(slots.tolist()):
+                ep = live[k]
+                ep.ret += ep.scale * float(rewards[j])
+                ep.scale *= st.discount
+                ep.steps += 1
+                self.work.episode_steps += 1
+                if ended[j]:
+                    ep.outcome = outcomes[k]
+                    del live[k]
+                    free.append(k)
+                    scheduler.finished(ep.tag, ep)
+                else:
+                    ep.obs = np.asarray(obs[j], dtype=np.float32)
+            refill()
+
+    def _act(self, obs: np.ndarray, action_space: gym.Space | None = None) -> np.ndarray:
         n = len(obs)
         self.work.policy_calls += 1
         self.work.policy_rows += n
@@ -422,7 +470,7 @@ class LockstepRunner:
             raise PifuzzError(f"{self.name} raised {type(e).__name__}: {e}") from None
         try:
             actions = np.asarray(actions)[:n]
-            check_actions(actions, self._envs[0].action_space, n)
+            check_actions(actions, action_space or self._envs[0].action_space, n)
         except PifuzzError as e:
             raise PifuzzError(f"{self.name}: {e}") from None
         return actions

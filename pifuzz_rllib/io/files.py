@@ -110,7 +110,11 @@ def check_domain(path: Path, meta: dict[str, str], domain: Domain) -> None:
     """
     options = header_options(path, meta)
     recorded = {**type(domain)().options(), **options}  # the defaults, overridden by what the header records
-    if meta.get("domain") != domain.name or _canonical(recorded) != _canonical(domain.options()):
+    runtime = set(type(domain).runtime_options)  # how it is simulated, not what it is
+    same = _canonical({k: v for k, v in recorded.items() if k not in runtime}) == _canonical(
+        {k: v for k, v in domain.options().items() if k not in runtime}
+    )
+    if meta.get("domain") != domain.name or not same:
         raise PifuzzError(
             f"{path}: {meta['kind']} of domain {meta.get('domain')!r} with options {options}, "
             f"not {domain.name!r} with options {domain.options()}"

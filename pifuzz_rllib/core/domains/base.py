@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -110,6 +110,25 @@ def wrapped_observation(env: gym.Env, raw_obs: Any) -> Any:
     return obs
 
 
+class BatchEnvs(Protocol):
+    """``size`` envs of a domain stepped together, one call for all (``Domain.batch``).
+
+    Slot k behaves as one ``make_env`` env: ``reset``/``restore`` start an episode in it, ``step`` steps the
+    given slots with one action each and returns their observations, rewards, terminated and truncated flags
+    as arrays; ``outcomes`` reads the ends of the episodes that step just ended, as ``Domain.outcome`` does.
+    """
+
+    size: int
+    observation_space: Any
+    action_space: Any
+
+    def reset(self, slot: int, seed: int | None) -> np.ndarray: ...
+    def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray: ...
+    def step(self, slots: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]: ...
+    def outcomes(self, slots: np.ndarray, terminated: np.ndarray) -> list[str]: ...
+    def snapshot(self, slot: int) -> StateRecord: ...
+
+
 @dataclasses.dataclass(frozen=True)
 class Domain(abc.ABC):
     """One RL task of the paper, with exact state snapshot/restore, a relaxation and episode outcomes.
@@ -122,6 +141,9 @@ class Domain(abc.ABC):
     name: ClassVar[str]
     #: Arrow type of a state record of this domain.
     state_type: ClassVar[pa.StructType]
+    #: Options that choose how the domain is simulated, not what it is (its states and dynamics stay the same):
+    #: a pool or log written with one value is accepted with any other.
+    runtime_options: ClassVar[tuple[str, ...]] = ()
 
     def options(self) -> dict[str, Any]:
         """The domain's options, as plain values."""
@@ -134,6 +156,11 @@ class Domain(abc.ABC):
         Its observation space is a flat ``Box``; the fuzzer, the oracle and
         training all use this same env.
         """
+
+    def batch(self, size: int) -> BatchEnvs | None:
+        """``size`` envs stepped together by one call (a batched simulator equal to ``make_env``'s env), or
+        None: the oracle then steps ``make_env`` envs one by one."""
+        return None
 
     @abc.abstractmethod
     def snapshot(self, env: gym.Env) -> StateRecord:

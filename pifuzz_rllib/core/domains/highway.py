@@ -16,6 +16,11 @@ vehicles, the ego, the counters and the RNG are kept as they were.
 Why easier: fewer vehicles to collide with, and more room to change lanes
 and keep a high speed.
 
+Simulator (option ``sim``): ``highway-env`` (the reference: one env at a time) or ``batched``
+(``highway_sim.HighwaySim``: the oracle steps its whole batch in one call, with the same
+observations, rewards and crashes, bit for bit). The records are the same either way, so a pool
+fuzzed with one is tested with the other.
+
 Not a strict superset of solutions: IDM followers react to a removed leader
 and accelerate, and MOBIL may now move a car into the freed gap, possibly
 into the ego's path; the observation's nearest slots are refilled by farther
@@ -25,12 +30,14 @@ vehicles, so the same scene reads differently to the policy.
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
 from pifuzz_rllib.core.domains.traffic import TrafficDomain
+
+SIMS = ("highway-env", "batched")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +46,23 @@ class Highway(TrafficDomain):
     env_id: ClassVar[str] = "highway-fast-v0"
     vehicle_classes: ClassVar[tuple[type, ...]] = (IDMVehicle, MDPVehicle)
     survival_is_success: ClassVar[bool] = True  # the task: drive the whole episode without crashing
+    runtime_options: ClassVar[tuple[str, ...]] = ("sim",)
+
+    sim: str = "highway-env"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.sim not in SIMS:
+            raise ValueError(f"sim must be one of {', '.join(SIMS)}, got {self.sim!r}")
+
+    def batch(self, size: int) -> Any:
+        if self.sim != "batched":
+            return None
+        from pifuzz_rllib.core.domains.highway_sim import HighwaySim
+
+        env = self.make_env()
+        env.reset(seed=0)
+        return HighwaySim(env, size, self.snapshot)
 
 
 DOMAIN = Highway

@@ -1,0 +1,198 @@
+"""The batched highway simulator is highway-env: the same observations, rewards, crashes and states, bit for bit.
+
+Each check steps highway-env's own env (the reference) and the simulator side by side from the same state with
+the same actions, and compares everything each step returns and the whole state record after it. The default
+run covers a few hundred steps; ``-m slow`` runs the issue's 10,000 steps over 100 reset seeds and 100 restored
+states (``benchmarks/highway_sim.py`` prints the same figures with its speed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from pifuzz_rllib.core import domains
+from pifuzz_rllib.core.domains.highway_sim import HighwaySim
+from pifuzz_rllib.core.domains.traffic import TRAFFIC_STATE_TYPE
+from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings
+from pifuzz_rllib.io.files import check_domain
+
+
+def plain(state: dict) -> dict:
+    """A state record as plain Python values (the Arrow round trip), comparable with ``==``."""
+    return pa.array([state], type=TRAFFIC_STATE_TYPE).to_pylist()[0]
+
+
+def careful(obs: np.ndarray) -> np.ndarray:
+    """A batched policy that keeps out of trouble: slower behind a close leader in its lane, else faster.
+
+    Rows of the flat (5, 5) observation: presence, x, y, vx, vy; others relative to the ego, normalised.
+    """
+    rows = obs.reshape(len(obs), 5, 5)
+    ahead = (rows[:, 1:, 0] > 0) & (np.abs(rows[:, 1:, 2]) < 0.1) & (rows[:, 1:, 1] > 0) & (rows[:, 1:, 1] < 0.15)
+    return np.where(ahead.any(axis=1), 4, 3)
+
+
+def side_by_side(states: list[dict], actions, steps: int) -> int:
+    """Step highway-env and the simulator (all states at once) ``steps`` times or to the episode's end, and
+    assert every step equal; return the steps compared. ``actions(obs batch, k) -> actions``."""
+    d = domains.get("highway")
+    refs = [d.make_env() for _ in states]
+    sim = HighwaySim(_reset(d.make_env()), len(states), d.snapshot)
+    obs = []
+    for k, (env, s) in enumerate(zip(refs, states)):
+        o_ref = d.restore(env, s)
+        o_sim = sim.restore(k, s)
+        assert np.array_equal(o_ref, o_sim)
+        obs.append(o_ref)
+    live, compared = list(range(len(states))), 0
+    for step in range(steps):
+        acts = np.asarray(actions(np.stack([obs[k] for k in live]), step))
+        o_sim, r_sim, te_sim, tr_sim = sim.step(np.array(live), acts)
+        still = []
+        for j, k in enumerate(live):
+            o, r, te, tr, _ = refs[k].step(int(acts[j]))
+            assert np.array_equal(o, o_sim[j]), f"state {k}, step {step}: observation"
+            assert (r, te, tr) == (r_sim[j], te_sim[j], tr_sim[j]), f"state {k}, step {step}: reward/end"
+            assert plain(d.snapshot(refs[k])) == plain(sim.snapshot(k)), f"state {k}, step {step}: state"
+            compared += 1
+            obs[k] = o
+            if not (te or tr):
+                still.append(k)
+        live = still
+        if not live:
+            break
+    return compared
+
+
+def _reset(env):
+    env.reset(seed=0)
+    return env
+
+
+def reset_states(seeds) -> list[dict]:
+    d = domains.get("highway")
+    env = d.make_env()
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        out.append(d.snapshot(env))
+    return out
+
+
+def walked_states(seeds, relax: bool) -> list[dict]:
+    """States a few random steps into an episode, as the fuzzer reaches them (relaxed: as s' of a pair)."""
+    d = domains.get("highway")
+    env = d.make_env()
+    out = []
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        env.reset(seed=seed)
+        for _ in range(int(rng.integers(1, 6))):
+            if any(env.step(int(rng.integers(5)))[2:4]):
+                env.reset(seed=seed + 1000)
+        s = d.snapshot(env)
+        out.append(d.relax(s, rng) if relax else s)
+    return out
+
+
+def random_actions(seed: int):
+    rng = np.random.default_rng(seed)
+    return lambda obs, step: rng.integers(5, size=len(obs))
+
+
+def test_numpy_elementwise_functions_equal_the_scalar_calls_of_highway_env():
+    """The ground of the simulator's exactness, on this machine's numpy: array ufuncs equal scalar calls."""
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-3, 3, 20000)
+    for f in (np.sin, np.cos, np.tan, np.arctan, np.sqrt):
+        v = f(np.abs(x)) if f is np.sqrt else f(x)
+        assert np.array_equal(v, [f(np.float64(abs(t) if f is np.sqrt else t)) for t in x]), f.__name__
+    assert np.array_equal(np.arcsin(x / 3), [np.arcsin(np.float64(t / 3)) for t in x])
+    d = rng.uniform(3.5, 4.5, len(x))
+    assert np.array_equal(np.power(np.abs(x), d), [np.power(abs(a), b) for a, b in zip(x, d)])
+    assert np.array_equal(np.power(x, 2), [np.power(np.float64(a), 2) for a in x])
+    assert np.array_equal((x + np.pi) % (2 * np.pi), [(np.float64(a) + math.pi) % (2 * math.pi) for a in x])
+    a, b = rng.normal(size=(len(x), 2)) * 30, rng.normal(size=(len(x), 2))
+    assert np.array_equal(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], [np.dot(p, q) for p, q in zip(a, b)])
+    assert np.array_equal(np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]), [np.linalg.norm(p) for p in a])
+
+
+def test_steps_from_reset_seeds_equal_highway_env_with_random_actions():
+    assert side_by_side(reset_states(range(6)), random_actions(0), steps=30) > 40
+
+
+def test_steps_from_reset_seeds_equal_highway_env_with_a_policy_that_survives():
+    assert side_by_side(reset_states(range(6, 9)), lambda obs, step: careful(obs), steps=30) >= 60
+
+
+def test_steps_from_restored_pool_states_equal_highway_env():
+    states = walked_states(range(4), relax=False) + walked_states(range(4, 8), relax=True)
+    assert side_by_side(states, random_actions(1), steps=12) > 40
+
+
+def test_a_crashed_ego_keeps_stepping_as_in_highway_env():
+    """After the ego's crash highway-env keeps simulating (the oracle stops there; a stepping user may not)."""
+    d = domains.get("highway")
+    env = d.make_env()
+    env.reset(seed=3)
+    while not env.step(0)[2]:  # LANE_LEFT until it crashes
+        pass
+    assert side_by_side([d.snapshot(env)], random_actions(2), steps=4) == 1  # the episode has ended
+    crashed = d.snapshot(env)
+    assert crashed["vehicles"][crashed["controlled"][0]]["crashed"]
+    sim = HighwaySim(_reset(d.make_env()), 1, d.snapshot)
+    sim.restore(0, crashed)
+    for _ in range(3):
+        o_ref = env.step(1)[0]
+        assert np.array_equal(o_ref, sim.step(np.array([0]), np.array([1]))[0][0])
+        assert plain(d.snapshot(env)) == plain(sim.snapshot(0))
+
+
+def test_oracle_verdicts_are_the_same_with_either_simulator():
+    d_ref, d_sim = domains.get("highway"), domains.get("highway", sim="batched")
+    s = walked_states(range(20, 24), relax=False)
+    rng = np.random.default_rng(0)
+    pairs = [(i, d_ref.relax(state, rng), state) for i, state in enumerate(s)]
+    settings = OracleSettings(runs=2, batch=8, early_exit=False)
+    a = LockstepRunner(d_ref, careful, settings).test(pairs)
+    b = LockstepRunner(d_sim, careful, settings).test(pairs)
+    assert [(r.returns, r.returns_relaxed, r.outcomes, r.outcomes_relaxed, r.verdicts) for r in a] == [
+        (r.returns, r.returns_relaxed, r.outcomes, r.outcomes_relaxed, r.verdicts) for r in b
+    ]
+    ref_resets = LockstepRunner(d_ref, careful, settings).reset_returns([5, 6])
+    assert ref_resets == LockstepRunner(d_sim, careful, settings).reset_returns([5, 6])
+
+
+def test_the_simulator_option_does_not_change_which_pools_a_domain_accepts(tmp_path):
+    meta = {"kind": "pool", "domain": "highway", "domain_options": '{"remove": 2, "sim": "highway-env"}'}
+    check_domain(tmp_path / "pool.parquet", meta, domains.get("highway", sim="batched"))
+    with pytest.raises(Exception, match="options"):
+        check_domain(tmp_path / "pool.parquet", meta, domains.get("highway", remove=1, sim="batched"))
+
+
+def test_a_state_outside_the_simulated_scope_is_refused_in_one_line():
+    d = domains.get("highway")
+    sim = HighwaySim(_reset(d.make_env()), 1, d.snapshot)
+    state = reset_states([0])[0]
+    routed = {**state, "vehicles": [dict(v) for v in state["vehicles"]]}
+    routed["vehicles"][1]["route"] = [{"from": "0", "to": "1", "id": 0}]
+    with pytest.raises(ValueError, match=r"^the batched highway simulator cannot hold this state: vehicle 1 has a"):
+        sim.load(0, routed)
+    with pytest.raises(ValueError, match="sim must be one of highway-env, batched"):
+        domains.get("highway", sim="jax")
+
+
+@pytest.mark.slow
+def test_ten_thousand_steps_over_a_hundred_seeds_and_a_hundred_restored_states_equal_highway_env():
+    compared = 0
+    for block in range(10):
+        seeds = range(10 * block, 10 * block + 10)
+        compared += side_by_side(reset_states(seeds), random_actions(block), steps=30)
+        compared += side_by_side(reset_states(seeds), lambda obs, step: careful(obs), steps=30)
+        states = walked_states(seeds, relax=False)[:5] + walked_states(seeds, relax=True)[5:]
+        compared += side_by_side(states, random_actions(100 + block), steps=30)
+    assert compared >= 10_000
