@@ -15,9 +15,10 @@ import pyarrow as pa
 import pytest
 
 from pifuzz_rllib.core import domains
-from pifuzz_rllib.core.domains.highway_sim import HighwaySim
+from pifuzz_rllib.core.domains.highway_sim import HighwaySim, reset_state
 from pifuzz_rllib.core.domains.traffic import TRAFFIC_STATE_TYPE
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings
+from pifuzz_rllib.examples.heuristics import highway as careful
 from pifuzz_rllib.io.files import check_domain
 
 
@@ -26,22 +27,12 @@ def plain(state: dict) -> dict:
     return pa.array([state], type=TRAFFIC_STATE_TYPE).to_pylist()[0]
 
 
-def careful(obs: np.ndarray) -> np.ndarray:
-    """A batched policy that keeps out of trouble: slower behind a close leader in its lane, else faster.
-
-    Rows of the flat (5, 5) observation: presence, x, y, vx, vy; others relative to the ego, normalised.
-    """
-    rows = obs.reshape(len(obs), 5, 5)
-    ahead = (rows[:, 1:, 0] > 0) & (np.abs(rows[:, 1:, 2]) < 0.1) & (rows[:, 1:, 1] > 0) & (rows[:, 1:, 1] < 0.15)
-    return np.where(ahead.any(axis=1), 4, 3)
-
-
 def side_by_side(states: list[dict], actions, steps: int) -> int:
     """Step highway-env and the simulator (all states at once) ``steps`` times or to the episode's end, and
     assert every step equal; return the steps compared. ``actions(obs batch, k) -> actions``."""
     d = domains.get("highway")
     refs = [d.make_env() for _ in states]
-    sim = HighwaySim(_reset(d.make_env()), len(states), d.snapshot)
+    sim = HighwaySim(_reset(d.make_env()), len(states))
     obs = []
     for k, (env, s) in enumerate(zip(refs, states)):
         o_ref = d.restore(env, s)
@@ -121,6 +112,19 @@ def test_numpy_elementwise_functions_equal_the_scalar_calls_of_highway_env():
     assert np.array_equal(np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]), [np.linalg.norm(p) for p in a])
 
 
+def test_a_reset_places_the_vehicles_as_highway_envs_own_reset():
+    d = domains.get("highway")
+    env = d.make_env()
+    sim = HighwaySim(_reset(d.make_env()), 2)
+    for seed in range(20):
+        obs = env.reset(seed=seed)[0]
+        assert plain(reset_state(env.unwrapped.config, env.unwrapped.action_type.target_speeds, seed)) == plain(
+            d.snapshot(env)
+        )
+        assert np.array_equal(sim.reset(seed % 2, seed), obs)
+        assert plain(sim.snapshot(seed % 2)) == plain(d.snapshot(env))
+
+
 def test_steps_from_reset_seeds_equal_highway_env_with_random_actions():
     assert side_by_side(reset_states(range(6)), random_actions(0), steps=30) > 40
 
@@ -144,7 +148,7 @@ def test_a_crashed_ego_keeps_stepping_as_in_highway_env():
     assert side_by_side([d.snapshot(env)], random_actions(2), steps=4) == 1  # the episode has ended
     crashed = d.snapshot(env)
     assert crashed["vehicles"][crashed["controlled"][0]]["crashed"]
-    sim = HighwaySim(_reset(d.make_env()), 1, d.snapshot)
+    sim = HighwaySim(_reset(d.make_env()), 1)
     sim.restore(0, crashed)
     for _ in range(3):
         o_ref = env.step(1)[0]
@@ -176,7 +180,7 @@ def test_the_simulator_option_does_not_change_which_pools_a_domain_accepts(tmp_p
 
 def test_a_state_outside_the_simulated_scope_is_refused_in_one_line():
     d = domains.get("highway")
-    sim = HighwaySim(_reset(d.make_env()), 1, d.snapshot)
+    sim = HighwaySim(_reset(d.make_env()), 1)
     state = reset_states([0])[0]
     routed = {**state, "vehicles": [dict(v) for v in state["vehicles"]]}
     routed["vehicles"][1]["route"] = [{"from": "0", "to": "1", "id": 0}]

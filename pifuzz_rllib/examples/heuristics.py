@@ -23,3 +23,18 @@ def lunar_lander(obs: np.ndarray) -> int:
 
 
 lunar_lander.domains = ("lunar-lander",)
+
+
+def highway(obs: np.ndarray) -> np.ndarray:
+    """A cautious driver for the highway domain (batched): SLOWER behind a close leader in its lane, else FASTER.
+
+    ``obs``: rows of the flat (5, 5) Kinematics observation (presence, x, y, vx, vy; others relative to the
+    ego, normalised to [-1, 1] over ±200 m and ±12 m). It never changes lane.
+    """
+    rows = np.asarray(obs).reshape(len(obs), 5, 5)
+    close = (rows[:, 1:, 0] > 0) & (np.abs(rows[:, 1:, 2]) < 0.1) & (rows[:, 1:, 1] > 0) & (rows[:, 1:, 1] < 0.15)
+    return np.where(close.any(axis=1), 4, 3)
+
+
+highway.batched = True
+highway.domains = ("highway",)

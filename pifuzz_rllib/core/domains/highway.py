@@ -62,7 +62,7 @@ class Highway(TrafficDomain):
 
         env = self.make_env()
         env.reset(seed=0)
-        return HighwaySim(env, size, self.snapshot)
+        return HighwaySim(env, size)
 
 
 DOMAIN = Highway

@@ -649,17 +649,96 @@ def _scope_error(state: StateRecord, lanes: int) -> str | None:
     return None
 
 
+def reset_state(config: dict[str, Any], target_speeds: np.ndarray, seed: int | None) -> StateRecord:
+    """The state ``HighwayEnvFast.reset(seed=seed)`` builds, as a record, without building the env's objects.
+
+    ``HighwayEnv._create_vehicles`` operation for operation: the same draws from the env's ``np_random`` in the
+    same order (``Vehicle.create_random`` for the ego at 25 m/s, then ``IDMVehicle.create_random`` and
+    ``randomize_behavior`` for each other vehicle), each placed behind the vehicles already on the road.
+    ``tests/test_highway_sim.py`` checks it against the env's own reset.
+    """
+    rng = np.random.default_rng(seed)  # gymnasium's seeding.np_random
+    lanes, graph = int(config["lanes_count"]), {ROAD[0]: {ROAD[1]: None}}
+    xs: list[float] = []
+    vehicles = []
+
+    def create_random(speed: float | None, lane_id: int | None, spacing: float) -> tuple[int, float, float]:
+        _from = rng.choice(list(graph.keys()))
+        rng.choice(list(graph[_from].keys()))  # _to: highway has one road
+        _id = lane_id if lane_id is not None else rng.choice(lanes)
+        if speed is None:
+            speed = rng.uniform(0.7 * SPEED_LIMIT, 0.8 * SPEED_LIMIT)
+        default_spacing = 12 + 1.0 * speed
+        offset = spacing * default_spacing * np.exp(-5 / 40 * lanes)
+        x0 = np.max(xs) if len(xs) else 3 * offset
+        x0 += offset * rng.uniform(0.9, 1.1)
+        xs.append(x0)
+        return int(_id), float(x0), speed
+
+    def record(cls: str, lane: int, x0: float, speed: float, ego: bool) -> StateRecord:
+        position = np.array([x0, lane * AbstractLane.DEFAULT_WIDTH], dtype=np.float64) + 0.0
+        index = {"from": ROAD[0], "to": ROAD[1], "id": lane}
+        return {
+            "cls": cls,
+            "position": position,
+            "heading": 0.0,
+            "speed": float(speed),
+            "lane_index": index,
+            "target_lane_index": dict(index),
+            "target_speed": float(speed),
+            "route": None,
+            "action": {"steering": 0.0, "acceleration": 0.0},
+            "crashed": False,
+            "hit": False,
+            "impact": None,
+            "check_collisions": ego,
+            "collidable": True,
+            "solid": True,
+            "prediction_type": "constant_steering",
+            "timer": None if ego else float((np.sum(position) * np.pi) % IDMVehicle.LANE_CHANGE_DELAY),
+            "enable_lane_change": None if ego else True,
+            "delta": None,
+            "target_speeds": np.array(target_speeds, dtype=np.float64) if ego else None,
+            "speed_index": None,
+            "is_yielding": None,
+            "yield_timer": None,
+            "has_color": False,
+            "color": None,
+        }
+
+    lane, x0, speed = create_random(25.0, config["initial_lane_id"], config["ego_spacing"])
+    ego = record(MDP_CLS, lane, x0, speed, ego=True)
+    index = int(speed_to_index(np.array([speed]), np.asarray(target_speeds, dtype=np.float64)[None])[0])
+    ego["speed_index"], ego["target_speed"] = index, float(target_speeds[index])
+    vehicles.append(ego)
+    for _ in range(int(config["vehicles_count"])):
+        lane, x0, speed = create_random(None, None, 1 / config["vehicles_density"])
+        v = record(IDM_CLS, lane, x0, speed, ego=False)
+        v["delta"] = float(rng.uniform(low=IDMVehicle.DELTA_RANGE[0], high=IDMVehicle.DELTA_RANGE[1]))
+        vehicles.append(v)
+    return {
+        "vehicles": vehicles,
+        "controlled": [0],
+        "time": 0.0,
+        "steps": 0,
+        "done": False,
+        "road_steps": None,
+        "rng": rng_record(rng),
+        "elapsed_steps": -1,
+    }
+
+
 class HighwaySim:
     """``size`` highway envs stepped together; each slot holds one env's state, loaded from a record.
 
-    ``env`` is a ``highway`` domain env (reset at least once): the simulator reads its config and observation
-    settings, and resets a slot by resetting ``env`` and loading its state (highway-env places the vehicles).
+    ``env`` is a ``highway`` domain env (reset at least once): the simulator reads its config, action and
+    observation settings from it.
     """
 
-    def __init__(self, env: Any, size: int, snapshot: Any):
+    def __init__(self, env: Any, size: int):
         u = env.unwrapped
         check_scope(u.config, u.observation_type)
-        self.env, self.size, self._snapshot = env, size, snapshot
+        self.env, self.size = env, size
         self.observation_space, self.action_space = env.observation_space, env.action_space
         self.params = Params.of(u.config, u.observation_type)
         self.t = Traffic.empty(size, 1 + int(u.config["vehicles_count"]))
@@ -759,10 +838,9 @@ class HighwaySim:
         }
 
     def reset(self, slot: int, seed: int | None) -> np.ndarray:
-        """Reset ``slot`` as ``env.reset(seed=seed)`` would (highway-env places the vehicles, the slot copies
-        them); its observation, flat."""
-        self.env.reset(seed=seed)
-        self.load(slot, self._snapshot(self.env))
+        """Reset ``slot`` as ``env.reset(seed=seed)`` would (``reset_state``); its observation, flat."""
+        u = self.env.unwrapped
+        self.load(slot, reset_state(u.config, u.action_type.target_speeds, seed))
         return self.observe([slot])[0]
 
     def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray:
