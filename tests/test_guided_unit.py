@@ -104,7 +104,7 @@ def test_states_are_drawn_uniformly_from_the_broadcast_batch(wrapper):
     counts = np.zeros(3)
     for _ in range(9000):
         env.toss()
-        counts[[i for i, s in enumerate(batch) if s is env._armed][0]] += 1
+        counts[[i for i, s in enumerate(batch) if s is env.choice._armed][0]] += 1
     assert np.all(np.abs(counts / 9000 - 1 / 3) < 5 * np.sqrt(2 / 9 / 9000))
 
 

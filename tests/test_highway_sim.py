@@ -195,8 +195,83 @@ def test_ten_thousand_steps_over_a_hundred_seeds_and_a_hundred_restored_states_e
     compared = 0
     for block in range(10):
         seeds = range(10 * block, 10 * block + 10)
-        compared += side_by_side(reset_states(seeds), random_actions(block), steps=30)
-        compared += side_by_side(reset_states(seeds), lambda obs, step: careful(obs), steps=30)
-        states = walked_states(seeds, relax=False)[:5] + walked_states(seeds, relax=True)[5:]
-        compared += side_by_side(states, random_actions(100 + block), steps=30)
+        restored = walked_states(seeds, relax=False)[:5] + walked_states(seeds, relax=True)[5:]
+        for states in (reset_states(seeds), restored):
+            compared += side_by_side(states, random_actions(block), steps=30)
+            compared += side_by_side(states, lambda obs, step: careful(obs), steps=30)
+            compared += side_by_side(states, noisy(block), steps=30)
     assert compared >= 10_000
+
+
+def noisy(seed: int):
+    """The cautious policy with one action in five random: lane changes and crashes, in long episodes."""
+    rng = np.random.default_rng(seed)
+    return lambda obs, step: np.where(rng.random(len(obs)) < 0.2, rng.integers(5, size=len(obs)), careful(obs))
+
+
+def test_the_batched_vector_env_starts_and_autoresets_as_a_sync_vector_env_of_bug_start_wrappers():
+    import gymnasium as gym
+
+    from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
+    from pifuzz_rllib.rllib.callbacks import make_training_env
+
+    d_ref, d_sim = domains.get("highway"), domains.get("highway", sim="batched")
+    ref = gym.vector.SyncVectorEnv([lambda k=k: make_training_env(d_ref, 7, 1, k) for k in range(3)])
+    vec = BatchVectorEnv(d_sim, d_sim.batch(3), 7)
+    vec.set_worker_index(1)
+    c = walked_states(range(30, 32), relax=True)
+    for starts in (ref.envs, vec.envs):
+        for e in starts:
+            e.get_wrapper_attr("set_starts")(c, 0.5)
+    o_ref, _ = ref.reset(seed=11)
+    o_vec, _ = vec.reset(seed=11)
+    assert np.array_equal(o_ref, o_vec)
+    rng, ended, bug_starts = np.random.default_rng(3), np.zeros(3, dtype=bool), 0
+    for _ in range(60):
+        for k in np.flatnonzero(ended):  # RLlib tosses before each sub-env's autoreset (on_episode_created)
+            tossed = ref.envs[k].get_wrapper_attr("toss")()
+            assert vec.envs[k].toss() == tossed
+            bug_starts += tossed
+        a = rng.integers(5, size=3)
+        out_ref, out_vec = ref.step(a), vec.step(a)
+        for x, y in zip(out_ref[:4], out_vec[:4]):
+            assert np.array_equal(x, y)
+        ended = out_ref[2] | out_ref[3]
+    assert bug_starts >= 2
+
+
+def test_ppo_trains_to_the_same_weights_with_either_simulator(ray_session):
+    """Sampling on the batched simulator (one call per step for the runner's sub-envs) is sampling on
+    highway-env: a remote runner with two sub-envs, a PPO iteration, bit-identical weights."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.rllib.algo_config import algorithm_config, register_training_env
+    from pifuzz_rllib.rllib.policy import snapshot_from_algorithm
+
+    weights, vector_envs = [], []
+    for sim in ("highway-env", "batched"):
+        run = load_config(
+            "highway",
+            **{
+                "domain.options.sim": sim,
+                "train.env_runners": 1,
+                "train.envs_per_env_runner": 2,
+                "train.hyperparameters.train_batch_size_per_learner": 64,
+                "train.hyperparameters.minibatch_size": 32,
+                "train.hyperparameters.num_epochs": 1,
+            },
+        )
+        env = register_training_env(run.domain.build(), run.seed)
+        algo = algorithm_config(run, env).build_algo()
+        try:
+            algo.train()
+            weights.append(snapshot_from_algorithm(algo).state)
+            vector_envs.append(
+                algo.env_runner_group.foreach_env_runner(
+                    lambda r: type(r.env.unwrapped).__name__, local_env_runner=False
+                )
+            )
+        finally:
+            algo.stop()
+    assert vector_envs == [["SyncVectorEnv"], ["BatchVectorEnv"]]
+    assert weights[0].keys() == weights[1].keys()
+    assert all(np.array_equal(weights[0][k], weights[1][k]) for k in weights[0])

@@ -1,5 +1,6 @@
 """The RLlib AlgorithmConfig of a run: PPO or DQN with explicit resources, the run's seed, our callbacks and
-the training env (the domain's env under a ``BugStartWrapper``), registered with RLlib by name."""
+the training env (the domain's env under a ``BugStartWrapper``, or a ``BatchVectorEnv`` of a batched domain),
+registered with RLlib by name."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from pifuzz_rllib.core.domains.base import Domain
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.rllib import callbacks as guided
 from pifuzz_rllib.rllib.attention import MODULES
+from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
 from pifuzz_rllib.rllib.callbacks import GuidedAlgorithmCallbacks
 
 
@@ -37,7 +39,9 @@ def register_training_env(domain: Domain, seed: int) -> str:
     """Register the domain's training env (with a ``BugStartWrapper``) with RLlib; returns its name."""
     made = itertools.count()  # numbers the sub-envs a runner process makes, in order
 
-    def creator(ctx) -> guided.BugStartWrapper:
+    def creator(ctx) -> guided.BugStartWrapper | BatchVectorEnv:
+        if domain.batched() and "num_envs" in ctx:  # RLlib's vector_entry_point call (see algorithm_config)
+            return BatchVectorEnv(domain, domain.batch(int(ctx["num_envs"])), seed)
         return guided.make_training_env(domain, seed, getattr(ctx, "worker_index", 0), next(made))
 
     register_env(env_name(domain), creator)
@@ -63,6 +67,8 @@ def algorithm_config(run: RunConfig, env: str, callbacks: type | None = None):
     config = config.env_runners(
         num_env_runners=t.env_runners, num_envs_per_env_runner=t.envs_per_env_runner, sample_timeout_s=None
     )
+    if run.domain.build().batched():  # the runner's sub-envs step in one call (rllib/batch_env.py)
+        config = config.env_runners(gym_env_vectorize_mode="vector_entry_point")
     if t.mean_std_filter:
         config = config.env_runners(env_to_module_connector=mean_std_filter)
     config = config.learners(num_learners=0).callbacks(callbacks or GuidedAlgorithmCallbacks).debugging(seed=run.seed)

@@ -34,8 +34,8 @@ from pifuzz_rllib.core.domains.base import SEED_BOUND, Domain, StateRecord
 BUG_START = "pifuzz_bug_start"  # episode.custom_data key: the episode began at a state of C
 
 
-class BugStartWrapper(gym.Wrapper):
-    """Starts an episode from an armed bug state s' of C instead of the env's own reset.
+class Starts:
+    """What each episode of one sub-env starts from: an ordinary reset, or with probability p* an armed state of C.
 
     Two random streams, so that ordinary starts never depend on bug-state starts:
 
@@ -46,18 +46,18 @@ class BugStartWrapper(gym.Wrapper):
 
     The env is always reset with an explicit seed: a restore replaces the env's own RNG (MiniGrid,
     highway-env) or its recorder's seed stream (Box2D), which an unseeded reset would continue from.
+    ``get_wrapper_attr`` makes it answer the callbacks as a sub-env does (see ``BatchVectorEnv``).
     """
 
-    def __init__(self, env: gym.Env, domain: Domain, seed: Any):
-        super().__init__(env)
+    def __init__(self, domain: Domain, seed: Any):
         self.domain = domain
-        self._streams(seed)
+        self.streams(seed)
         self.starts: list[StateRecord] = []
         self.p_star = 0.0
         self._armed: StateRecord | None = None
         self.start_state: StateRecord | None = None  # the state the running episode began at, if from C
 
-    def _streams(self, seed: Any) -> None:
+    def streams(self, seed: Any) -> None:
         coin, ordinary = np.random.SeedSequence(seed).spawn(2)
         self._coin, self._ordinary = np.random.default_rng(coin), np.random.default_rng(ordinary)
 
@@ -72,16 +72,47 @@ class BugStartWrapper(gym.Wrapper):
             self._armed = self.starts[int(self._coin.integers(len(self.starts)))]
         return self._armed is not None
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if seed is not None:  # RLlib's seeded first reset seeds both streams
-            self._streams(seed)
+    def next_start(self, seed: int | None = None) -> tuple[StateRecord | None, int]:
+        """The next episode's start as (state, seed): (None, reset seed) or (a state of C, its dynamics seed).
+
+        A ``seed`` (RLlib's seeded first reset) seeds both streams first.
+        """
+        if seed is not None:
+            self.streams(seed)
         if self._armed is None:
             self.start_state = None
-            return self.env.reset(seed=int(self._ordinary.integers(SEED_BOUND)), options=options)
+            return None, int(self._ordinary.integers(SEED_BOUND))
         state, self._armed = self._armed, None
-        obs = self.domain.restore(self.env, state, seed=int(self._coin.integers(SEED_BOUND)))
         self.start_state = state
-        return obs, {BUG_START: True}
+        return state, int(self._coin.integers(SEED_BOUND))
+
+    def get_wrapper_attr(self, name: str) -> Any:
+        return getattr(self, name)
+
+
+class BugStartWrapper(gym.Wrapper):
+    """Starts an episode from an armed bug state s' of C instead of the env's own reset (``Starts`` decides)."""
+
+    def __init__(self, env: gym.Env, domain: Domain, seed: Any):
+        super().__init__(env)
+        self.domain = domain
+        self.choice = Starts(domain, seed)
+
+    def set_starts(self, starts: list[StateRecord], p_star: float) -> None:
+        self.choice.set_starts(starts, p_star)
+
+    def toss(self) -> bool:
+        return self.choice.toss()
+
+    @property
+    def start_state(self) -> StateRecord | None:
+        return self.choice.start_state
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        state, start_seed = self.choice.next_start(seed)
+        if state is None:
+            return self.env.reset(seed=start_seed, options=options)
+        return self.domain.restore(self.env, state, seed=start_seed), {BUG_START: True}
 
 
 def make_training_env(domain: Domain, seed: int, worker_index: int, env_number: int) -> BugStartWrapper:
@@ -91,6 +122,11 @@ def make_training_env(domain: Domain, seed: int, worker_index: int, env_number: 
 
 class GuidedCallbacks(RLlibCallback):
     """Tosses the p* coin before each sub-env reset and records what each episode started from."""
+
+    def on_environment_created(self, *, env_runner=None, env=None, **kwargs) -> None:
+        # RLlib calls a vector_entry_point creator with a plain dict, without the runner's worker_index.
+        if hasattr(env, "set_worker_index"):
+            env.set_worker_index(env_runner.worker_index)
 
     def on_episode_created(self, *, episode, env_runner=None, env=None, env_index: int = 0, **kwargs) -> None:
         episode.custom_data[BUG_START] = env.envs[env_index].get_wrapper_attr("toss")()

@@ -157,9 +157,13 @@ class Domain(abc.ABC):
         training all use this same env.
         """
 
+    def batched(self) -> bool:
+        """Whether ``batch`` gives a batched simulator (the oracle and the env runners then use it)."""
+        return False
+
     def batch(self, size: int) -> BatchEnvs | None:
         """``size`` envs stepped together by one call (a batched simulator equal to ``make_env``'s env), or
-        None: the oracle then steps ``make_env`` envs one by one."""
+        None (``batched()`` is False): the oracle then steps ``make_env`` envs one by one."""
         return None
 
     @abc.abstractmethod

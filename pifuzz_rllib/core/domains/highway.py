@@ -55,8 +55,11 @@ class Highway(TrafficDomain):
         if self.sim not in SIMS:
             raise ValueError(f"sim must be one of {', '.join(SIMS)}, got {self.sim!r}")
 
+    def batched(self) -> bool:
+        return self.sim == "batched"
+
     def batch(self, size: int) -> Any:
-        if self.sim != "batched":
+        if not self.batched():
             return None
         from pifuzz_rllib.core.domains.highway_sim import HighwaySim
 
