@@ -15,6 +15,11 @@ highway-env) and end at a crash or the 30 s limit, and the next episode starts a
 cautious heuristic ``pifuzz_rllib.examples.heuristics:highway`` with one action in five replaced by a random one,
 so that crashes and lane changes happen. It prints env steps/s of each turn, their ranges, and the ratios.
 
+Equality (``--equality E``). E episodes from reset seeds 0..E-1, stepped by highway-env and by the simulator
+side by side with the actions of ``--policy`` (MODULE:FUNCTION, or a checkpoint or run folder: its greedy
+actions; default the heuristic), to the episode's end: the env steps compared, the largest absolute
+observation difference, and the steps whose reward, crash, truncation or state record differ.
+
 Oracle test (``--pool``). One test of a pool's pairs with the heuristic policy on one worker, N = 5, batch 64,
 early exit, and 20 reset episodes, with ``sim: batched``: its wall time. Then the same test with highway-env
 on the first ``--check`` pairs (default 40): its time per pair, projected to the whole pool, and whether the
@@ -26,6 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 from provenance import write_json
@@ -72,6 +78,49 @@ def sim_rate(bank: list[dict], size: int, seconds: float) -> float:
             obs[j] = sim.restore(j, bank[k % len(bank)])
             k += 1
     return n / (time.perf_counter() - start)
+
+
+def equality(episodes: int, spec: str | None) -> dict:
+    import pyarrow as pa
+
+    from pifuzz_rllib.core.domains.traffic import TRAFFIC_STATE_TYPE
+    from pifuzz_rllib.rllib.policy import resolve
+
+    d = domains.get("highway")
+    env = d.make_env()
+    env.reset(seed=0)
+    if spec is None:
+        policy = heuristic
+    else:
+        from pifuzz_rllib.cli.common import policy_source
+        from pifuzz_rllib.io.runs import latest_checkpoint
+
+        path = Path(spec)
+        if (path / "checkpoints").is_dir():  # a pifuzz train run folder: its newest checkpoint
+            path = latest_checkpoint(path) or path
+        source = policy_source(str(path) if path.exists() else spec, env)
+        policy = resolve(source, env.observation_space, env.action_space, greedy=True, seed=0)
+    sim = HighwaySim(env, 1)
+    ref = d.make_env()
+
+    def plain(state):
+        return pa.array([state], type=TRAFFIC_STATE_TYPE).to_pylist()[0]
+
+    steps, worst, differing = 0, 0.0, 0
+    for seed in range(episodes):
+        obs = ref.reset(seed=seed)[0]
+        sim.restore(0, d.snapshot(ref))
+        done = False
+        while not done:
+            a = np.asarray(policy(obs[None]))[:1]
+            obs, r, te, tr, _ = ref.step(int(a[0]))
+            o2, r2, te2, tr2 = sim.step(np.array([0]), a)
+            worst = max(worst, float(np.abs(obs - o2[0]).max()))
+            differing += int((r, te, tr) != (r2[0], te2[0], tr2[0]) or plain(d.snapshot(ref)) != plain(sim.snapshot(0)))
+            steps += 1
+            done = te or tr
+    print(f"equality: {episodes} episodes, {steps} env steps, largest |obs difference| {worst}, {differing} differ")
+    return {"episodes": episodes, "steps": steps, "max_abs_obs_difference": worst, "steps_differing": differing}
 
 
 def span(values: list[float]) -> str:
@@ -139,13 +188,16 @@ def main() -> None:
     ap.add_argument("--pool", help="a highway pool for the oracle test")
     ap.add_argument("--pairs", type=int, help="test only the first N pairs of --pool")
     ap.add_argument("--check", type=int, default=40, help="pairs tested with highway-env too")
+    ap.add_argument("--equality", type=int, default=0, help="episodes stepped side by side with highway-env")
+    ap.add_argument("--policy", help="the policy of --equality: MODULE:FUNCTION, a checkpoint or a run folder")
     ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args()
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     rows = speed(args.seconds, args.repeats) if args.repeats else {}
     test = oracle_test(args.pool, args.pairs, args.check) if args.pool else None
+    same = equality(args.equality, args.policy) if args.equality else None
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
-    write_json(args.json, speed=rows, oracle_test=test)
+    write_json(args.json, speed=rows, oracle_test=test, equality=same)
 
 
 if __name__ == "__main__":
