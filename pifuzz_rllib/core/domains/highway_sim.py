@@ -791,10 +791,9 @@ class HighwaySim:
         t.impact_x[slot, col] = [0.0 if v["impact"] is None else float(v["impact"][0]) for v in vehicles]
         t.impact_y[slot, col] = [0.0 if v["impact"] is None else float(v["impact"][1]) for v in vehicles]
         t.idm[slot, col] = [v["cls"] == IDM_CLS for v in vehicles]
-        idm = {k: float(getattr(IDMVehicle, k)) for k in ("DELTA",)}
         t.timer[slot, col] = [0.0 if v["timer"] is None else float(v["timer"]) for v in vehicles]
         t.lane_change[slot, col] = [bool(v["enable_lane_change"]) for v in vehicles]
-        t.delta[slot, col] = [idm["DELTA"] if v["delta"] is None else float(v["delta"]) for v in vehicles]
+        t.delta[slot, col] = [p.idm["DELTA"] if v["delta"] is None else float(v["delta"]) for v in vehicles]
         t.ego[slot] = ego
         t.speed_index[slot] = int(vehicles[ego]["speed_index"])
         t.target_speeds[slot] = speeds
