@@ -1,6 +1,6 @@
 """A study's planned runs, run to the end however often the runner is stopped (``pifuzz study run``).
 
-A study file (``results/<domain>/study.yaml``, ``study.Study``) plans its runs (``plan``: folder, mode, seed,
+A study file (``results/<domain>/study.yaml``, ``results.Study``) plans its runs (``plan``: folder, mode, seed,
 verdict, config) and records the finished ones (``runs``). The runner starts every planned run that is not
 finished as a ``pifuzz train`` process of its own, ``--parallel`` at a time, in ``WORK/<folder>/``; a run with a
 checkpoint there is resumed from its newest one (``--resume``). When a run finishes it
@@ -10,7 +10,7 @@ checkpoint there is resumed from its newest one (``--resume``). When a run finis
    study folder (a temporary folder renamed into place),
 2. appends the run to the study file's ``runs`` (written atomically): command, commits, date, wall time and the
    machine's 1-minute load average while it ran (from ``WORK/.ledger/<folder>.yaml``, updated as it runs),
-3. regenerates the tables and figures of the results folder (``study.regenerate``), and with ``commit`` commits
+3. regenerates the tables and figures of the results folder (``results.regenerate``), and with ``commit`` commits
    the study folder, RESULTS.md and the figures with git.
 
 Stopping. A finished run is one in the study file's ``runs``: nothing else counts, so a run stopped at any
@@ -56,7 +56,7 @@ from pifuzz_rllib.io.runs import (
     latest_checkpoint,
     read_train_log,
 )
-from pifuzz_rllib.study import PlannedRun, Study, read_study, regenerate
+from pifuzz_rllib.results import PlannedRun, Study, read_study, regenerate
 
 COPIED = (CONFIG, TRAIN_LOG, TEST_LOG)
 LEDGER = ".ledger"

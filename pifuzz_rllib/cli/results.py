@@ -39,7 +39,7 @@ def _summary(args: argparse.Namespace) -> None:
 
 
 def _results(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.study import regenerate
+    from pifuzz_rllib.results import regenerate
 
     stale = regenerate(Path(args.results), check=args.check)
     if args.check and stale:

@@ -16,7 +16,7 @@ from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.io.results import TestRecord, write_log
 from pifuzz_rllib.report import summarise
-from pifuzz_rllib.study import (
+from pifuzz_rllib.results import (
     comparison,
     final_table,
     fix_rate,
