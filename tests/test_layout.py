@@ -12,7 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "pifuzz_rllib"
 # Each layer may import only from the layers after it in this list (and from itself).
-LAYERS = ["cli", "campaign", "sweep", "results", "training", "report", "render", "distributed", "rllib", "io", "core"]
+LAYERS = ["cli", "study", "sweep", "results", "training", "report", "render", "distributed", "rllib", "io", "core"]
 HISTORY = re.compile(r"earlier session|this session|last session|before the change|an earlier stop", re.IGNORECASE)
 
 

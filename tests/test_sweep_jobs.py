@@ -15,11 +15,11 @@ import time
 from pathlib import Path
 
 import pytest
-from test_campaign import make_study, write_tiny
+from test_study import make_study, write_tiny
 
-from pifuzz_rllib.campaign import LEDGER
-from pifuzz_rllib.campaign import status as campaign_status
 from pifuzz_rllib.distributed.loopback import RAY, free_ports, node_processes
+from pifuzz_rllib.study import LEDGER
+from pifuzz_rllib.study import status as study_status
 
 BIN = Path(sys.executable).parent  # ray, pifuzz
 SMOKE = ["--config", "dynamic-obstacles", "--smoke", "--modes", "guided", "standard", "--seeds", "0"]
@@ -122,7 +122,7 @@ def test_a_study_as_a_ray_job_runs_its_plan_on_the_jobs_cluster(head, tmp_path):
     submit(env, info, "study", "run", str(study), "--work", str(work), command="study")
     status, logs = wait_for(client, "study")
     assert status == JobStatus.SUCCEEDED, logs[-3000:]
-    [state] = campaign_status(study, work)
+    [state] = study_status(study, work)
     assert state.status == "done", logs[-3000:]
     assert {p.name for p in (study.parent / "standard-seed0").iterdir()} >= {"config.yaml", "train-log.parquet"}
     # The run joined the job's cluster through the RAY_ADDRESS the job sets, and started no Ray of its own.

@@ -9,7 +9,7 @@ from pifuzz_rllib.core.errors import PifuzzError
 
 
 def _run(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.campaign import StudyRunner
+    from pifuzz_rllib.study import StudyRunner
 
     runner = StudyRunner(
         Path(args.study),
@@ -27,7 +27,7 @@ def _run(args: argparse.Namespace) -> None:
 
 
 def _status(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.campaign import status
+    from pifuzz_rllib.study import status
 
     states = status(Path(args.study), Path(args.work) if args.work else None)
     for s in states:

@@ -16,13 +16,13 @@ import psutil
 import pytest
 import yaml
 
-from pifuzz_rllib.campaign import LEDGER, status
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.fuzzer import fuzz
 from pifuzz_rllib.io.pool import write_pool
 from pifuzz_rllib.io.results import read_log
 from pifuzz_rllib.io.runs import read_train_log
+from pifuzz_rllib.study import LEDGER, status
 
 TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iterations, a test every 2
     "base": "dynamic-obstacles",
@@ -195,7 +195,7 @@ def test_a_killed_and_resumed_study_matches_an_uninterrupted_one(tmp_path, tiny_
     assert logged_tests(study.parent / "standard-seed0") == logged_tests(whole.parent / "standard-seed0")
     # The resumed run kept every row up to its checkpoint and the test then in flight (resubmitted with the same
     # weights and seeds); after it, RLlib's checkpoint holds no episodes in progress, so its later rows are a
-    # resumed run's, not the uninterrupted run's (see pifuzz_rllib.campaign).
+    # resumed run's, not the uninterrupted run's (see pifuzz_rllib.study).
     kept = int(at_kill["status"][1].checkpoint.removeprefix("iteration_"))
     assert rows(study.parent / "guided-seed0")[:kept] == rows(whole.parent / "guided-seed0")[:kept]
     ours = [t for t in logged_tests(study.parent / "guided-seed0") if t["iteration"] <= kept]
@@ -223,7 +223,7 @@ def test_a_plan_with_a_folder_twice_is_refused(tmp_path, tiny_pool, capsys):
 
 
 def test_a_finished_run_is_committed_whatever_the_study_path_is_relative_to(tmp_path, tiny_pool, monkeypatch):
-    from pifuzz_rllib.campaign import StudyRunner
+    from pifuzz_rllib.study import StudyRunner
 
     repo = tmp_path / "repo"
     make_study(repo / "results", tiny_pool)
