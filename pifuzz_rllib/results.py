@@ -40,6 +40,17 @@ from pifuzz_rllib.report import RunSummary, by_mode, interval_labels, reward_edg
 BLOCK = re.compile(r"<!-- generated: (?P<name>[\w./-]+) -->\n(?P<body>.*?)<!-- end -->", re.DOTALL)
 
 
+class Reproduction(pydantic.BaseModel):
+    """A recorded run trained again with its recorded command (``pifuzz study reproduce``) and its logs compared."""
+
+    model_config = pydantic.ConfigDict(extra="forbid")
+    commit: str  # the code's commit that trained it again
+    date: str
+    wall_seconds: float
+    equal: bool  # train and test logs equal row for row, wall-time columns aside
+    difference: str | None = None  # the first differing row and column, if not equal
+
+
 class StudyRun(pydantic.BaseModel):
     """A finished run, as ``pifuzz study run`` records it."""
 
@@ -50,7 +61,8 @@ class StudyRun(pydantic.BaseModel):
     date: str
     wall_seconds: float  # summed over the run's segments (starts and resumes)
     load: tuple[float, float] | None = None  # the machine's 1-minute load average while it ran: lowest, highest
-    segments: int = 1  # starts and resumes it took
+    segments: int = 1  # starts and resumes it took: more than 1 if it was resumed from a checkpoint
+    reproductions: list[Reproduction] = pydantic.Field(default_factory=list)
 
 
 class PlannedRun(pydantic.BaseModel):
@@ -168,6 +180,97 @@ def comparison(guided: list[float], standard: list[float]) -> str:
     return f"{diff:+.2f} [{low:+.2f}, {high:+.2f}] (p = {mann_whitney(guided, standard):.2f})"
 
 
+# -- paired by seed (pure) ------------------------------------------------------------------
+
+
+def paired_differences(a: dict[int, float], b: dict[int, float]) -> dict[int, float]:
+    """``a[s] − b[s]`` by seed ``s``, in seed order, for the seeds in both (only seeds where both arms finished
+    count; a NaN difference is left out)."""
+    return {s: a[s] - b[s] for s in sorted(set(a) & set(b)) if math.isfinite(a[s] - b[s])}
+
+
+def paired_ci(diffs: list[float], level: float = 0.95) -> tuple[float, float, float]:
+    """The mean paired difference and its t-based confidence interval, mean ± t(n − 1) · SD / √n (n ≥ 2; the
+    interval is the mean itself when every difference is the same)."""
+    d = np.asarray(diffs, float)
+    if len(d) < 2:
+        raise ValueError(f"a paired confidence interval needs at least 2 differences, got {len(d)}")
+    mean, sd = float(d.mean()), float(d.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + level / 2, len(d) - 1) * sd / math.sqrt(len(d)))
+    return mean, mean - half, mean + half
+
+
+def wilcoxon_p(diffs: list[float]) -> float:
+    """The two-sided Wilcoxon signed-rank test's p-value of paired differences (``scipy.stats.wilcoxon``; zero
+    differences are dropped, Wilcoxon's way; exact for small samples): 1.0 if every difference is zero, NaN if
+    there is none."""
+    if not diffs:
+        return math.nan
+    if all(x == 0 for x in diffs):
+        return 1.0
+    return float(stats.wilcoxon(diffs, zero_method="wilcox").pvalue)
+
+
+def paired_comparison(diffs: list[float]) -> str:
+    """``mean [95% CI] (Wilcoxon p, n seeds)`` of paired differences; one difference is given as it is, none is
+    ``-``, and all zero says so."""
+    if not diffs:
+        return "-"
+    if len(diffs) == 1:
+        return f"{diffs[0]:+.2f} (1 seed: no CI)"
+    if all(x == 0 for x in diffs):
+        return f"+0.00 (all {len(diffs)} seeds equal)"
+    mean, low, high = paired_ci(diffs)
+    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}] (Wilcoxon p = {wilcoxon_p(diffs):.2f}, {len(diffs)} seeds)"
+
+
+def fewer(diffs: list[float]) -> str:
+    """``k of n``: the seeds whose difference is negative (guided has fewer), of those paired."""
+    return f"{sum(x < 0 for x in diffs)} of {len(diffs)}"
+
+
+# -- across domains (pure) ------------------------------------------------------------------
+
+
+def hedges_g(a: list[float], b: list[float]) -> tuple[float, float]:
+    """Hedges' g of mean(a) − mean(b) and its variance (Borenstein et al., Introduction to Meta-Analysis, 2009,
+    ch. 4): d = (mean(a) − mean(b)) / S, S² = ((n_a − 1) s_a² + (n_b − 1) s_b²) / (n_a + n_b − 2),
+    V_d = (n_a + n_b) / (n_a n_b) + d² / (2 (n_a + n_b)), J = 1 − 3 / (4 (n_a + n_b − 2) − 1), g = J d and
+    V_g = J² V_d. The arms are taken as independent groups. (NaN, NaN) if an arm has fewer than 2 values or
+    neither arm varies (no scale to standardise by)."""
+    x, y = np.asarray(a, float), np.asarray(b, float)
+    na, nb = len(x), len(y)
+    if na < 2 or nb < 2:
+        return math.nan, math.nan
+    pooled = ((na - 1) * x.var(ddof=1) + (nb - 1) * y.var(ddof=1)) / (na + nb - 2)
+    if pooled == 0:
+        return math.nan, math.nan
+    d = float((x.mean() - y.mean()) / math.sqrt(pooled))
+    j = 1 - 3 / (4 * (na + nb - 2) - 1)
+    return j * d, j**2 * ((na + nb) / (na * nb) + d**2 / (2 * (na + nb)))
+
+
+def dersimonian_laird(
+    effects: list[float], variances: list[float], level: float = 0.95
+) -> tuple[float, float, float, float]:
+    """The random-effects pooled effect (DerSimonian and Laird, 1986) with its confidence interval and τ²:
+    w_i = 1 / v_i, Q = Σ w_i (y_i − ȳ_w)² about the fixed-effect mean ȳ_w, τ² = max(0, (Q − (k − 1)) / C) with
+    C = Σ w_i − Σ w_i² / Σ w_i (0 for k = 1), w*_i = 1 / (v_i + τ²), θ = Σ w*_i y_i / Σ w*_i, SE = 1 / √Σ w*_i
+    and the interval θ ± z SE. Returns (θ, low, high, τ²)."""
+    y, v = np.asarray(effects, float), np.asarray(variances, float)
+    if len(y) == 0 or len(y) != len(v) or (v <= 0).any():
+        raise ValueError("DerSimonian-Laird needs one positive variance per effect, and at least one effect")
+    w = 1 / v
+    tau2 = 0.0
+    if len(y) > 1:
+        q = float((w * (y - (w * y).sum() / w.sum()) ** 2).sum())
+        tau2 = max(0.0, (q - (len(y) - 1)) / float(w.sum() - (w**2).sum() / w.sum()))
+    ws = 1 / (v + tau2)
+    theta, se = float((ws * y).sum() / ws.sum()), float(1 / math.sqrt(ws.sum()))
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    return theta, theta - z * se, theta + z * se, tau2
+
+
 # -- the generated blocks --------------------------------------------------------------
 
 
@@ -198,22 +301,88 @@ def final_table(runs: list[RunSummary], verdicts: list[str]) -> str:
     return "\n".join(lines)
 
 
+RESUMED = (
+    "*resumed*: the runner stopped and the run went on from its newest checkpoint; RLlib's checkpoint holds no "
+    "episodes in progress, so its rows past that checkpoint are those of a resumed run, not of an uninterrupted one."
+)
+REPRODUCED = (
+    "*reproduced*: trained again with its recorded command into a fresh folder (`pifuzz study reproduce`), its "
+    "train and test logs compared row for row with the committed ones, wall-time columns aside."
+)
+
+
+def run_note(meta: StudyRun) -> str:
+    """What the study file records beside a run's numbers: resumed (segments), and each reproduction's outcome."""
+    notes = [f"resumed ({meta.segments} segments)"] if meta.segments > 1 else []
+    for r in meta.reproductions:
+        notes.append(f"reproduced at {r.commit}: " + ("equal" if r.equal else f"differs ({r.difference})"))
+    return "; ".join(notes)
+
+
 def runs_table(study: Study, runs: list[RunSummary]) -> str:
     """One row per run: seed, budget (iterations, env steps, wall time and the machine's load while it ran),
-    final return and bugs under each reading."""
+    final return and bugs under each reading, commit and a note (resumed, reproduced), explained below the table."""
     head = (
         "| mode | seed | iterations (env steps) | wall s | load | final return | "
         + " | ".join(f"final bugs ({v})" for v in study.verdicts)
-        + " | commit |"
+        + " | commit | note |"
     )
-    lines = [head, "|---" * (7 + len(study.verdicts)) + "|"]
+    lines = [head, "|---" * (8 + len(study.verdicts)) + "|"]
     for meta, r in zip(study.runs, runs):
         bugs = " | ".join(str(final(r, v)[1]) for v in study.verdicts)
         load = "-" if meta.load is None else f"{meta.load[0]:.1f}-{meta.load[1]:.1f}"
         lines.append(
             f"| {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {meta.wall_seconds:.0f} | {load} "
-            f"| {final(r, study.verdicts[0])[0]:.2f} | {bugs} | {meta.commit} |"
+            f"| {final(r, study.verdicts[0])[0]:.2f} | {bugs} | {meta.commit} | {run_note(meta)} |"
         )
+    notes = [RESUMED] if any(m.segments > 1 for m in study.runs) else []
+    notes += [REPRODUCED] if any(m.reproductions for m in study.runs) else []
+    return "\n".join(lines + ([""] + notes if notes else []))
+
+
+def seed_values(group: list[RunSummary], value) -> dict[int, float]:
+    """``value(run)`` by seed for the runs of one arm (one run an arm and seed, or the pairing is ambiguous)."""
+    seeds = [r.seed for r in group]
+    if twice(seeds):
+        raise PifuzzError(
+            f"{group[0].path.parent}: {group[0].mode} has seed(s) {twice(seeds)} more than once; a paired "
+            "comparison needs one run an arm and seed"
+        )
+    return {r.seed: value(r) for r in group}
+
+
+def paired_by_seed(runs: list[RunSummary], verdicts: list[str]) -> dict[str, dict[str, dict[int, float]]]:
+    """Per comparison (``standard``, ``control``: guided − it) and quantity (final return, final bugs under each
+    verdict), the difference of each seed that finished in both arms."""
+    groups = by_mode(runs)
+    quantities = {"final return": lambda r: final(r, verdicts[0])[0]}
+    quantities |= {f"final bugs ({v})": (lambda r, v=v: float(final(r, v)[1])) for v in verdicts}
+    out: dict[str, dict[str, dict[int, float]]] = {}
+    for other in ("standard", "control"):
+        if {"guided", other} <= set(groups):
+            out[other] = {}
+            for k, f in quantities.items():
+                out[other][k] = paired_differences(seed_values(groups["guided"], f), seed_values(groups[other], f))
+    return out
+
+
+def paired_table(runs: list[RunSummary], verdicts: list[str]) -> str:
+    """Per seed that finished in guided and in the other arm: guided − standard and guided − control of the final
+    return and of the final bugs under each verdict; then their mean with its t-based 95% CI and the Wilcoxon
+    signed-rank p."""
+    paired = paired_by_seed(runs, verdicts)
+    if not any(d for by_q in paired.values() for d in by_q.values()):
+        return "*No seed has finished in guided and in another arm yet.*"
+    quantities = ["final return", *(f"final bugs ({v})" for v in verdicts)]
+    lines = ["| guided − | seed | " + " | ".join(quantities) + " |", "|---" * (2 + len(quantities)) + "|"]
+    for other, by_q in paired.items():
+        for seed in sorted(set().union(*(d.keys() for d in by_q.values()))):
+            cells = [
+                f"{by_q[q][seed]:+.{2 if q == 'final return' else 0}f}" if seed in by_q[q] else "-" for q in quantities
+            ]
+            lines.append(f"| {other} | {seed} | " + " | ".join(cells) + " |")
+        means = [paired_comparison(list(by_q[q].values())) for q in quantities]
+        lines.append(f"| {other} | mean [95% CI] | " + " | ".join(means) + " |")
     return "\n".join(lines)
 
 
@@ -250,11 +419,13 @@ def interval_bugs(runs: list[RunSummary], edges: np.ndarray) -> list[list[int]]:
 
 def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
     """One row per domain, under its study's own verdict: finished runs per arm (of those planned), final return
-    and final bugs per arm (mean ± SD), and guided − standard and guided − control of the final bugs."""
+    and final bugs per arm (mean ± SD), and guided − standard and guided − control of the final bugs: Welch's and
+    the U test's, then paired by seed."""
     arms = ("standard", "guided", "control")
     head = ["domain", "verdict", "runs (s / g / c)"]
     head += [f"final return: {a}" for a in arms] + [f"final bugs: {a}" for a in arms]
     head += ["final bugs: guided − standard", "final bugs: guided − control"]
+    head += ["paired: guided − standard", "paired: guided − control"]
     lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
     for study, runs in found:
         verdict = study.verdicts[0]
@@ -263,19 +434,60 @@ def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
         bugs = {a: [float(final(r, verdict)[1]) for r in groups.get(a, [])] for a in arms}
         planned = {a: sum(p.mode == a for p in study.plan) for a in arms}
         counts = " / ".join(f"{len(groups.get(a, []))}" + (f" of {planned[a]}" if planned[a] else "") for a in arms)
+        paired = paired_by_seed(runs, [verdict])
         cells = [study.domain, verdict, counts]
         cells += [mean_sd(returns[a]) for a in arms] + [mean_sd(bugs[a]) for a in arms]
         cells += [comparison(bugs["guided"], bugs[a]) for a in ("standard", "control")]
+        cells += [
+            paired_comparison(list(paired[a][f"final bugs ({verdict})"].values())) if a in paired else "-"
+            for a in ("standard", "control")
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def pooled_line(found: list[tuple[Study, list[RunSummary]]]) -> str:
+    """One line across the domains: per domain, Hedges' g of guided − standard and of guided − control on the final
+    bugs (each study's own verdict) with its standard error, and their DerSimonian-Laird random-effects pool with its
+    95% CI. A domain without 2 runs of each arm, or whose final bugs vary in neither arm, is left out, and named."""
+    parts = []
+    for other in ("standard", "control"):
+        kept: list[tuple[str, float, float]] = []
+        left_out: list[str] = []
+        for study, runs in found:
+            groups, verdict = by_mode(runs), study.verdicts[0]
+            bugs = {m: [float(final(r, verdict)[1]) for r in groups.get(m, [])] for m in ("guided", other)}
+            g, v = hedges_g(bugs["guided"], bugs[other])
+            if math.isfinite(g):
+                kept.append((study.domain, g, v))
+            else:
+                left_out.append(study.domain)
+        if kept:
+            theta, low, high, tau2 = dersimonian_laird([g for _, g, _ in kept], [v for _, _, v in kept])
+            each = ", ".join(f"{name} {g:+.2f} (SE {math.sqrt(v):.2f})" for name, g, v in kept)
+            part = (
+                f"guided − {other} **{theta:+.2f} [{low:+.2f}, {high:+.2f}]** over {len(kept)} domain(s) "
+                f"({each}; τ² = {tau2:.2f})"
+            )
+        else:
+            part = f"guided − {other}: no domain yet"
+        if left_out:
+            part += f", left out (fewer than 2 runs an arm, or final bugs that vary in neither): {', '.join(left_out)}"
+        parts.append(part)
+    return (
+        "**Across domains**, the effect of guided training on final bugs (each study's own verdict) as Hedges' g "
+        "(below 0: fewer bugs with guided training), per domain and pooled by DerSimonian-Laird random effects "
+        "with a 95% CI: " + "; ".join(parts) + "."
+    )
 
 
 def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
     """Every generated block of one domain, by name (each a placeholder line while no run has finished)."""
     if not runs:
-        names = ["runs", "final", *(f"intervals-{v}" for v in study.verdicts)]
+        names = ["runs", "final", "paired", *(f"intervals-{v}" for v in study.verdicts)]
         return {f"{study.domain}/{n}": "*No run of this study has finished yet.*" for n in names}
     out = {f"{study.domain}/runs": runs_table(study, runs), f"{study.domain}/final": final_table(runs, study.verdicts)}
+    out[f"{study.domain}/paired"] = paired_table(runs, study.verdicts)
     for v in study.verdicts:
         out[f"{study.domain}/intervals-{v}"] = intervals_table(study, runs, v)
     return out
@@ -400,11 +612,17 @@ def facts(study: Study, runs: list[RunSummary]) -> dict[str, str]:
     """The numbers RESULTS.md's prose may state, by name (``<!-- value: NAME -->...<!-- /value -->``), per mode:
     runs, final return (mean ± SD), final reset success (share of the last test's reset episodes), the final
     ordinary return, C's distinct / total states, the episodes and share of env steps started away from resets,
-    the mean p*, and the policies tested; per domain, the tests, and those in which the `return` and
-    `return_solved` verdicts found different bug states."""
+    the mean p*, and the policies tested; per domain, the tests, those in which the `return` and `return_solved`
+    verdicts found different bug states, and per comparison (guided − standard, guided − control) the paired final
+    bugs under the study's own verdict and the seeds in which guided has fewer (``k of n``)."""
     tests = [t for r in runs for t in r.bug_ids]
     differ = sum(set(t["return"]) != set(t["return_solved"]) for t in tests)
     out = {f"{study.domain}/tests": str(len(tests)), f"{study.domain}/return-differs-from-return_solved": str(differ)}
+    verdict = study.verdicts[0]
+    for other, by_q in paired_by_seed(runs, [verdict]).items():
+        diffs = list(by_q[f"final bugs ({verdict})"].values())
+        out[f"{study.domain}/paired/guided-{other}/final-bugs"] = paired_comparison(diffs)
+        out[f"{study.domain}/paired/guided-{other}/fewer"] = fewer(diffs)
     for mode, group in by_mode(runs).items():
         k = f"{study.domain}/{mode}"
         out[f"{k}/runs"] = str(len(group))
@@ -443,7 +661,7 @@ def regenerate(results: Path, check: bool = False) -> list[str]:
     doc = results / "RESULTS.md"
     text = doc.read_text() if doc.exists() else ""
     found = [load_study(folder) for folder in studies(results)]
-    fresh: dict[str, str] = {"summary": summary_table(found)}
+    fresh: dict[str, str] = {"summary": summary_table(found), "pooled": pooled_line(found)}
     values: dict[str, str] = {}
     drawn: dict[str, tuple[Study, dict]] = {}
     for study, runs in found:
