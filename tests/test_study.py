@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 import shutil
 import signal
@@ -18,11 +19,12 @@ import yaml
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.fuzzer import fuzz
 from pifuzz_rllib.io.pool import write_pool
 from pifuzz_rllib.io.results import read_log
-from pifuzz_rllib.io.runs import read_train_log
-from pifuzz_rllib.study import LEDGER, status
+from pifuzz_rllib.io.runs import TRAIN_TIMING, read_train_log, write_train_log
+from pifuzz_rllib.study import LEDGER, Difference, first_difference, rerun_command, status
 
 TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iterations, a test every 2
     "base": "dynamic-obstacles",
@@ -37,7 +39,7 @@ TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iter
         "hyperparameters": {"train_batch_size_per_learner": 256, "minibatch_size": 64, "num_epochs": 1},
     },
 }
-TIMING = {"seconds", "test_wait_seconds"}  # wall times: the only columns two equal runs may differ in
+TIMING = TRAIN_TIMING  # wall times: the only columns two equal runs may differ in
 
 
 def write_tiny(folder: Path) -> Path:
@@ -241,3 +243,97 @@ def test_a_finished_run_is_committed_whatever_the_study_path_is_relative_to(tmp_
     assert not logged  # no git error
     shown = subprocess.run(["git", "log", "--stat", "-1"], capture_output=True, text=True, check=True).stdout
     assert "standard-seed0 finished" in shown and "results/dynamic-obstacles/study.yaml" in shown
+
+
+# -- pifuzz study reproduce -------------------------------------------------------------------
+
+
+def test_a_recorded_command_is_rerun_with_its_pool_and_output_replaced():
+    recorded = "pifuzz train --config lunar-lander --mode guided --seed 2 --pool lunar.parquet --out lunar/x --resume"
+    assert rerun_command(recorded + " --address ray://h:1 --quiet", "/p/pool.parquet", "/w/x") == [
+        *"pifuzz train --config lunar-lander --mode guided --seed 2 --quiet".split(),
+        *["--pool", "/p/pool.parquet", "--out", "/w/x"],
+    ]
+    with pytest.raises(PifuzzError, match="not a pifuzz train command"):
+        rerun_command("pifuzz fuzz --pairs 3", "p", "o")
+
+
+def test_the_first_difference_skips_nothing_but_the_columns_not_compared():
+    rows = [{"iteration": 1, "r": [0.5, math.nan], "seconds": 1.0}, {"iteration": 2, "r": [1.0], "seconds": 2.0}]
+    later = [{**rows[0], "seconds": 9.0}, {**rows[1], "r": [1.5]}]
+    assert first_difference("log", rows, [dict(r) for r in rows], ["iteration", "r"]) is None  # NaN equals NaN
+    assert first_difference("log", rows, later, ["iteration", "r"]) == Difference("log", 1, "r", [1.0], [1.5])
+    assert first_difference("log", rows, rows[:1], ["iteration", "r"]).line() == (
+        "log: 2 rows recorded, 1 reproduced (the first 1 equal)"
+    )
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory, cut_study):
+    """The cut study's standard-seed0 (uninterrupted), copied with its final policy removed, as an old run lacks
+    it, and reproduced: (the copy's study file, the reproduction's work folder, exit code, output)."""
+    study, _, _, _ = cut_study
+    root = tmp_path_factory.mktemp("reproduce")
+    shutil.copytree(study.parent.parent, root / "results")
+    copy = root / "results" / "dynamic-obstacles" / "study.yaml"
+    (copy.parent / "standard-seed0" / "policy.parquet").unlink()
+    done = subprocess.run(
+        [sys.executable, "-m", "pifuzz_rllib.cli", "study", "reproduce", str(copy), "standard-seed0"]
+        + ["--work", str(root / "work")],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    return copy, root / "work", done.returncode, done.stdout + done.stderr
+
+
+def test_a_reproduced_run_equal_to_its_logs_is_recorded_and_gets_its_final_policy(reproduced, cut_study):
+    copy, work, code, out = reproduced
+    assert code == 0, out
+    assert "standard-seed0: reproduced in" in out and "equal to the recorded ones row for row" in out
+    [entry] = [r for r in yaml.safe_load(copy.read_text())["runs"] if r["folder"] == "standard-seed0"]
+    [reproduction] = entry["reproductions"]
+    assert reproduction["equal"] is True and reproduction["commit"] and reproduction["wall_seconds"] > 0
+    recorded = cut_study[0].parent / "standard-seed0"
+    for name in ("config.yaml", "train-log.parquet", "test-log.parquet"):  # read only
+        assert (copy.parent / "standard-seed0" / name).read_bytes() == (recorded / name).read_bytes()
+    added = (copy.parent / "standard-seed0" / "policy.parquet").read_bytes()
+    assert added == (work / "standard-seed0" / "checkpoints" / "iteration_000004" / "policy.parquet").read_bytes()
+    assert "reproduced at " in (copy.parent.parent / "RESULTS.md").read_text()  # the runs table's note
+
+
+def test_a_reproduction_that_differs_from_an_altered_log_names_the_first_difference(tmp_path, reproduced, capsys):
+    """The recorded train log's third row altered: the finished reproduction (its work folder is complete, so it
+    is compared without training again) reports that row and column, and adds no policy."""
+    copy, work, _, _ = reproduced
+    shutil.copytree(copy.parent.parent, tmp_path / "results")
+    study = tmp_path / "results" / "dynamic-obstacles" / "study.yaml"
+    run = study.parent / "standard-seed0"
+    (run / "policy.parquet").unlink()
+    domain = load_config(run / "config.yaml").domain.build()
+    log = read_train_log(run / "train-log.parquet", domain)
+    log[2]["bug_starts"] += 1
+    write_train_log(run / "train-log.parquet", log, domain, mode="standard", seed="0")
+    assert main(["study", "reproduce", str(study), "standard-seed0", "--work", str(work)]) == EXIT_BAD_INPUT
+    captured = capsys.readouterr()
+    assert "started" not in captured.out  # nothing trained again
+    assert "train-log.parquet row 2, column bug_starts: recorded 1, reproduced 0" in captured.out
+    assert "1 reproduction(s) differ from the recorded logs: standard-seed0" in captured.err
+    [entry] = [r for r in yaml.safe_load(study.read_text())["runs"] if r["folder"] == "standard-seed0"]
+    assert entry["reproductions"][-1]["equal"] is False
+    assert entry["reproductions"][-1]["difference"].startswith("train-log.parquet row 2, column bug_starts")
+    assert not (run / "policy.parquet").exists()
+
+
+def test_a_work_folder_not_made_by_a_reproduction_is_refused_before_any_run(tmp_path, cut_study, capsys):
+    study, work, _, _ = cut_study  # the study runner's own work folder holds standard-seed0
+    before = study.read_text()
+    assert main(["study", "reproduce", str(study), "standard-seed0", "--work", str(work)]) == EXIT_BAD_INPUT
+    assert "exists and is not a reproduction of standard-seed0; give a fresh --work" in capsys.readouterr().err
+    assert (
+        main(["study", "reproduce", str(study), "standard-seed0", "--work", str(study.parent.parent)]) == EXIT_BAD_INPUT
+    )
+    assert "the work folder holds or is inside the study folder" in capsys.readouterr().err
+    assert main(["study", "reproduce", str(study), "nowhere-seed9", "--work", str(tmp_path)]) == EXIT_BAD_INPUT
+    assert "nowhere-seed9: not a recorded run" in capsys.readouterr().err
+    assert study.read_text() == before

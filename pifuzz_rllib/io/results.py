@@ -136,6 +136,7 @@ LOG_SCHEMA = pa.schema(
         ("duplicate_of", pa.int64()),
     ]
 )
+TEST_TIMING = frozenset({"wall_time"})  # wall time: two runs of one command differ only here
 LOG_SCHEMA_V2 = pa.schema([f for f in LOG_SCHEMA if f.name not in ("policy_sha256", "duplicate_of")])
 
 

@@ -62,6 +62,7 @@ TRAIN_SCHEMA = pa.schema(
         ("empty_iterations", pa.int64()),  # RLlib iterations before this one that sampled nothing (not counted)
     ]
 )
+TRAIN_TIMING = frozenset({"seconds", "test_wait_seconds"})  # wall times: two runs of one command differ only here
 TRAIN_SCHEMA_V2 = pa.schema([f for f in TRAIN_SCHEMA if f.name != "empty_iterations"])
 
 STATE_SCHEMA = pa.schema(  # the iteration, the p* window and the test count are the logs' last rows
