@@ -599,6 +599,12 @@ class Reproducer(StudyRunner):
 
     def _todo(self) -> list[StudyRun]:
         self.log(f"{self.study_path}: reproducing {len(self.jobs)} recorded run(s) in {self.work}")
+        for job in self.jobs:
+            if job.segments > 1:
+                self.log(
+                    f"{job.folder}: recorded in {job.segments} segments (resumed from a checkpoint): its rows past "
+                    "that checkpoint are not an uninterrupted run's, so an uninterrupted reproduction differs there"
+                )
         return list(self.jobs)
 
     def _args(self, job: StudyRun, out: Path) -> list[str]:
