@@ -1,491 +1,651 @@
-"""The committed comparison of guided against standard training: tables and figures regenerated from run logs.
+"""A study's planned runs, run to the end however often the runner is stopped (``pifuzz study run``), and
+recorded runs trained again and compared with their logs (``pifuzz study reproduce``, ``Reproducer`` below).
 
-A study folder (``results/``) holds one folder per domain with a ``study.yaml`` (the pool's SHA-256 and
-command, the machine, and per run its folder, command, commit, date and wall time) and the run folders'
-logs (``config.yaml``, ``train-log.parquet``, ``test-log.parquet``). ``RESULTS.md`` interleaves prose with
-generated blocks::
+A study file (``results/<domain>/study.yaml``, ``results.Study``) plans its runs (``plan``: folder, mode, seed,
+verdict, config) and records the finished ones (``runs``). The runner starts every planned run that is not
+finished as a ``pifuzz train`` process of its own, ``--parallel`` at a time, in ``WORK/<folder>/``; a run with a
+checkpoint there is resumed from its newest one (``--resume``). When a run finishes it
 
-    <!-- generated: lunar-lander/final -->
-    | mode | runs | ... |
-    <!-- end -->
+1. copies the run's ``config.yaml``, ``train-log.parquet``, ``test-log.parquet`` and its final policy
+   (``policy.parquet`` of the last checkpoint, typed rows: ``pifuzz score STUDY_DIR/FOLDER`` scores it) into the
+   study folder (a temporary folder renamed into place),
+2. appends the run to the study file's ``runs`` (written atomically): command, commits, date, wall time and the
+   machine's 1-minute load average while it ran (from ``WORK/.ledger/<folder>.yaml``, updated as it runs),
+3. regenerates the tables and figures of the results folder (``results.regenerate``), and with ``commit`` commits
+   the study folder, RESULTS.md and the figures with git.
 
-``regenerate`` recomputes every block and figure from the logs and writes them; with ``check`` it writes
-nothing and returns the blocks whose text no longer matches the logs (what CI runs).
-
-Per run, under a verdict: the **final** policy is the last test's; its expected reward and bug count are the
-run's final return and final bugs. The **fix rate** is, of all bug states any test of the run found, the share
-the final policy no longer fails (NaN if no test found one). Between modes: mean ± SD over seeds, the
-difference of the means with Welch's 95% confidence interval, and the two-sided Mann-Whitney U test.
+Stopping. A finished run is one in the study file's ``runs``: nothing else counts, so a run stopped at any
+moment is at worst partial, and is resumed, never recorded. SIGINT or SIGTERM stop the runs (SIGINT: each
+``pifuzz train`` stops its Ray) and wait for them; on Linux each run also dies with the runner
+(``PR_SET_PDEATHSIG``), SIGKILL included, so a restarted runner never meets a run of the old one still writing.
+A run killed before its first checkpoint starts again from nothing; one killed later loses the iterations since
+its newest checkpoint. The rows up to that checkpoint are kept exactly; RLlib's checkpoint does not hold the
+env runners' episodes in progress, so the resumed run samples fresh episodes from there (its later rows are
+those of a resumed run, not of an uninterrupted one).
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
+import ctypes
+import dataclasses
+import datetime
+import fcntl
 import math
-import re
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Literal
 
-import numpy as np
-import pydantic
+import pyarrow.parquet as pq
 import yaml
-from matplotlib.figure import Figure
-from scipy import stats
 
-from pifuzz_rllib.core.config import validate
+import pifuzz_rllib
+from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.domains import domain_class
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.atomic import atomic_path, write_text
-from pifuzz_rllib.report import RunSummary, by_mode, interval_labels, reward_edges, summarise
+from pifuzz_rllib.io.results import TEST_TIMING, read_log
+from pifuzz_rllib.io.runs import (
+    CONFIG,
+    POLICY_IN_CHECKPOINT,
+    TEST_LOG,
+    TRAIN_LOG,
+    TRAIN_TIMING,
+    file_digest,
+    latest_checkpoint,
+    read_train_log,
+)
+from pifuzz_rllib.results import PlannedRun, Study, StudyRun, read_study, regenerate
 
-BLOCK = re.compile(r"<!-- generated: (?P<name>[\w./-]+) -->\n(?P<body>.*?)<!-- end -->", re.DOTALL)
-
-
-class StudyRun(pydantic.BaseModel):
-    """A finished run, as ``pifuzz study run`` records it."""
-
-    model_config = pydantic.ConfigDict(extra="forbid")
-    folder: str  # relative to the domain's folder
-    command: str
-    commit: str  # the code's commits, one per segment if they differ (a run resumed on newer code)
-    date: str
-    wall_seconds: float  # summed over the run's segments (starts and resumes)
-    load: tuple[float, float] | None = None  # the machine's 1-minute load average while it ran: lowest, highest
-    segments: int = 1  # starts and resumes it took
-
-
-class PlannedRun(pydantic.BaseModel):
-    """A run the study plans: ``pifuzz train --mode MODE --seed SEED --verdict VERDICT`` on the study's pool."""
-
-    model_config = pydantic.ConfigDict(extra="forbid")
-    folder: str = pydantic.Field(pattern=r"^[\w.-]+$")
-    mode: Literal["guided", "standard", "control"]
-    seed: int = pydantic.Field(ge=0)
-    verdict: Literal["return", "return_solved", "outcome"] = "return"
-    config: str | None = None  # a shipped config's name or a path; default: the study's domain's shipped config
-    options: list[str] = pydantic.Field(default_factory=list)  # more pifuzz train flags, e.g. [--iterations, "40"]
+COPIED = (CONFIG, TRAIN_LOG, TEST_LOG)
+LEDGER = ".ledger"
+HEARTBEAT = 15.0  # seconds between ledger updates of a running run (the wall time a SIGKILL can lose)
+POLL = 2.0
 
 
-class Study(pydantic.BaseModel):
-    """``results/<domain>/study.yaml``."""
+@dataclasses.dataclass
+class RunState:
+    """Where a planned run stands: ``done`` (recorded in the study file), ``partial`` (iteration i of L, newest
+    checkpoint) or ``not started``."""
 
-    model_config = pydantic.ConfigDict(extra="forbid")
-    domain: str
-    pool: str  # the pool's file, beside study.yaml
-    pool_sha256: str
-    pool_command: str
-    machine: str
-    verdicts: list[str]  # the readings of the figures and tables, the run's own verdict first
-    intervals: int = 5
-    reward_range: tuple[float, float] | None = None
-    plan: list[PlannedRun] = pydantic.Field(default_factory=list)
-    runs: list[StudyRun] = pydantic.Field(default_factory=list)
+    planned: PlannedRun
+    status: str
+    iteration: int = 0
+    iterations: int = 0
+    checkpoint: str | None = None
 
-    @pydantic.model_validator(mode="after")
-    def _folders_unique(self) -> Study:
-        for kind, folders in (("plan", [p.folder for p in self.plan]), ("runs", [r.folder for r in self.runs])):
-            twice = sorted({f for f in folders if folders.count(f) > 1})
-            if twice:
-                raise ValueError(f"{kind}: folder(s) {twice} appear more than once")
-        return self
+    def line(self) -> str:
+        p = self.planned
+        head = f"{p.folder}: {p.mode} seed {p.seed} ({p.verdict})"
+        if self.status == "partial":
+            ckpt = self.checkpoint or "none yet: it starts again from iteration 0"
+            return f"{head}: partial, iteration {self.iteration} of {self.iterations}, last checkpoint {ckpt}"
+        return f"{head}: {self.status}"
 
 
-def read_study(path: Path) -> tuple[Path, Study]:
-    """(the study's folder, the validated study file) of ``path``: a study file or the folder holding one."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "study.yaml"
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise PifuzzError(f"{path}: cannot read the study: {' '.join(str(e).split())}") from None
-    return path.parent, validate(Study, raw, str(path))
-
-
-def load_study(folder: Path) -> tuple[Study, list[RunSummary]]:
-    """The study of ``folder`` and a summary of each finished run."""
-    _, study = read_study(folder)
-    runs = [summarise(folder / r.folder) for r in study.runs]
-    if {r.domain for r in runs} - {study.domain}:
-        raise PifuzzError(
-            f"{folder / 'study.yaml'}: the runs are of {sorted({r.domain for r in runs})}, not {study.domain!r}"
-        )
-    return study, runs
-
-
-# -- per run and between modes (pure) ----------------------------------------------------
-
-
-def fix_rate(run: RunSummary, verdict: str) -> float:
-    """Of all bug states any test of ``run`` found under ``verdict``, the share its final policy no longer fails."""
-    if not run.bug_ids:
-        return math.nan
-    found = set().union(*(t[verdict] for t in run.bug_ids))
-    if not found:
-        return math.nan
-    return len(found - set(run.bug_ids[-1][verdict])) / len(found)
-
-
-def final(run: RunSummary, verdict: str) -> tuple[float, int]:
-    """(expected reward, bugs under ``verdict``) of the run's last test."""
-    if not run.bug_ids:
-        raise PifuzzError(f"{run.path}: the run has no test")
-    return run.rewards[-1], len(run.bug_ids[-1][verdict])
-
-
-def mean_sd(values: list[float]) -> str:
-    values = [v for v in values if math.isfinite(v)]
-    if not values:
-        return "-"
-    if len(values) == 1:
-        return f"{values[0]:.2f}"
-    return f"{np.mean(values):.2f} ± {np.std(values, ddof=1):.2f}"
-
-
-def welch_ci(a: list[float], b: list[float], level: float = 0.95) -> tuple[float, float, float]:
-    """mean(a) − mean(b) and its Welch-Satterthwaite confidence interval."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
-    diff = float(a.mean() - b.mean())
-    if va + vb == 0:
-        return diff, diff, diff
-    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
-    half = float(stats.t.ppf(0.5 + level / 2, dof) * math.sqrt(va + vb))
-    return diff, diff - half, diff + half
-
-
-def mann_whitney(a: list[float], b: list[float]) -> float:
-    """The two-sided Mann-Whitney U test's p-value (exact for small samples without ties)."""
-    if len(set(a) | set(b)) == 1:
-        return 1.0
-    return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
-
-
-def comparison(guided: list[float], standard: list[float]) -> str:
-    """``difference [CI] (U test p)`` of guided − standard, or ``-`` with fewer than 2 runs in a mode."""
-    if len(guided) < 2 or len(standard) < 2:
-        return "-"
-    diff, low, high = welch_ci(guided, standard)
-    return f"{diff:+.2f} [{low:+.2f}, {high:+.2f}] (p = {mann_whitney(guided, standard):.2f})"
-
-
-# -- the generated blocks --------------------------------------------------------------
-
-
-def final_table(runs: list[RunSummary], verdicts: list[str]) -> str:
-    """Per mode: runs, final return, and per verdict the final bugs and the fix rate (mean ± SD over seeds);
-    then guided − standard and guided − control, each with Welch's 95% CI and the U test's p."""
-    groups = by_mode(runs)
-    head = ["mode", "runs", "final return"]
-    for v in verdicts:
-        head += [f"final bugs ({v})", f"fix rate ({v})"]
-    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    values: dict[str, dict[str, list[float]]] = {}
-    for mode, group in groups.items():
-        row = {"final return": [final(r, verdicts[0])[0] for r in group]}
-        for v in verdicts:
-            row[f"final bugs ({v})"] = [float(final(r, v)[1]) for r in group]
-            row[f"fix rate ({v})"] = [fix_rate(r, v) for r in group]
-        values[mode] = row
-        lines.append(f"| {mode} | {len(group)} | " + " | ".join(mean_sd(row[k]) for k in head[2:]) + " |")
-    for other in ("standard", "control"):
-        if {"guided", other} <= set(values):
-            cells = []
-            for k in head[2:]:
-                g = [x for x in values["guided"][k] if math.isfinite(x)]
-                o = [x for x in values[other][k] if math.isfinite(x)]
-                cells.append(comparison(g, o))
-            lines.append(f"| guided − {other} | | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def runs_table(study: Study, runs: list[RunSummary]) -> str:
-    """One row per run: seed, budget (iterations, env steps, wall time and the machine's load while it ran),
-    final return and bugs under each reading."""
-    head = (
-        "| mode | seed | iterations (env steps) | wall s | load | final return | "
-        + " | ".join(f"final bugs ({v})" for v in study.verdicts)
-        + " | commit |"
+def run_state(study_dir: Path, study: Study, work: Path, planned: PlannedRun) -> RunState:
+    """The state of one planned run, read from the study file and the run's work folder."""
+    if any(r.folder == planned.folder for r in study.runs):
+        return RunState(planned, "done")
+    out = work / planned.folder
+    if not (out / TRAIN_LOG).exists() and latest_checkpoint(out) is None:
+        return RunState(planned, "not started")
+    config = load_config(out / CONFIG, import_plugins=False)
+    rows = read_train_log(out / TRAIN_LOG, config.domain.build()) if (out / TRAIN_LOG).exists() else []
+    ckpt = latest_checkpoint(out)
+    return RunState(
+        planned,
+        "partial",
+        rows[-1]["iteration"] if rows else 0,
+        config.train.iterations,
+        None if ckpt is None else ckpt.name,
     )
-    lines = [head, "|---" * (7 + len(study.verdicts)) + "|"]
-    for meta, r in zip(study.runs, runs):
-        bugs = " | ".join(str(final(r, v)[1]) for v in study.verdicts)
-        load = "-" if meta.load is None else f"{meta.load[0]:.1f}-{meta.load[1]:.1f}"
-        lines.append(
-            f"| {r.mode} | {r.seed} | {r.iterations} ({r.env_steps}) | {meta.wall_seconds:.0f} | {load} "
-            f"| {final(r, study.verdicts[0])[0]:.2f} | {bugs} | {meta.commit} |"
-        )
-    return "\n".join(lines)
 
 
-def intervals_table(study: Study, runs: list[RunSummary], verdict: str) -> str:
-    """Fig. 1 and Fig. 2 as a table under ``verdict``: per expected-reward interval and mode, the policies
-    (every test is one) and the median and mean of their bug counts."""
-    read = [r.under(verdict) for r in runs]
-    edges = reward_edges((x for r in read for x in r.rewards), study.intervals, study.reward_range)
-    groups = by_mode(read)
-    head = "| expected reward | " + " | ".join(f"{m}: policies | {m}: median bugs | {m}: mean bugs" for m in groups)
-    lines = [head + " |", "|---" * (1 + 3 * len(groups)) + "|"]
-    cells = {m: interval_bugs(g, edges) for m, g in groups.items()}
-    for j, label in enumerate(interval_labels(edges)):
-        row = []
-        for m in groups:
-            bugs = cells[m][j]
-            row.append(f"{len(bugs)} | {np.median(bugs):.1f} | {np.mean(bugs):.2f}" if bugs else "0 | - | -")
-        lines.append(f"| {label} | " + " | ".join(row) + " |")
-    left_out = {m: sum(len(r.rewards) for r in g) - sum(len(b) for b in cells[m]) for m, g in groups.items()}
-    if any(left_out.values()):
-        lines.append("| outside, left out | " + " | ".join(f"{left_out[m]} | - | -" for m in groups) + " |")
-    return "\n".join(lines)
+def status(study_path: Path, work: Path | None = None) -> list[RunState]:
+    """One ``RunState`` per planned run, in the plan's order."""
+    study_dir, study = read_study(study_path)
+    work = default_work(study) if work is None else work
+    return [run_state(study_dir, study, work, p) for p in study.plan]
 
 
-def interval_bugs(runs: list[RunSummary], edges: np.ndarray) -> list[list[int]]:
-    """The bug counts of the policies in each interval [e_j, e_{j+1}) (the last one closed)."""
-    out: list[list[int]] = [[] for _ in range(len(edges) - 1)]
-    for r in runs:
-        for reward, bugs in zip(r.rewards, r.bugs):
-            if math.isfinite(reward) and edges[0] <= reward <= edges[-1]:
-                out[min(int(np.searchsorted(edges, reward, side="right")) - 1, len(out) - 1)].append(bugs)
-    return out
+def default_work(study: Study) -> Path:
+    return Path("runs") / "study" / study.domain
 
 
-def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
-    """One row per domain, under its study's own verdict: finished runs per arm (of those planned), final return
-    and final bugs per arm (mean ± SD), and guided − standard and guided − control of the final bugs."""
-    arms = ("standard", "guided", "control")
-    head = ["domain", "verdict", "runs (s / g / c)"]
-    head += [f"final return: {a}" for a in arms] + [f"final bugs: {a}" for a in arms]
-    head += ["final bugs: guided − standard", "final bugs: guided − control"]
-    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    for study, runs in found:
-        verdict = study.verdicts[0]
-        groups = by_mode(runs)
-        returns = {a: [final(r, verdict)[0] for r in groups.get(a, [])] for a in arms}
-        bugs = {a: [float(final(r, verdict)[1]) for r in groups.get(a, [])] for a in arms}
-        planned = {a: sum(p.mode == a for p in study.plan) for a in arms}
-        counts = " / ".join(f"{len(groups.get(a, []))}" + (f" of {planned[a]}" if planned[a] else "") for a in arms)
-        cells = [study.domain, verdict, counts]
-        cells += [mean_sd(returns[a]) for a in arms] + [mean_sd(bugs[a]) for a in arms]
-        cells += [comparison(bugs["guided"], bugs[a]) for a in ("standard", "control")]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+def pool_of(study_dir: Path, study: Study) -> Path:
+    """The study's pool beside its study file, checked against the recorded SHA-256."""
+    pool = study_dir / study.pool
+    if not pool.is_file():
+        raise PifuzzError(f"{pool}: the study's pool is missing; make it with: {study.pool_command}")
+    digest = file_digest(pool)
+    if digest != study.pool_sha256:
+        raise PifuzzError(f"{pool}: SHA-256 {digest[:12]}… is not the study's {study.pool_sha256[:12]}…")
+    return pool
 
 
-def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
-    """Every generated block of one domain, by name (each a placeholder line while no run has finished)."""
-    if not runs:
-        names = ["runs", "final", *(f"intervals-{v}" for v in study.verdicts)]
-        return {f"{study.domain}/{n}": "*No run of this study has finished yet.*" for n in names}
-    out = {f"{study.domain}/runs": runs_table(study, runs), f"{study.domain}/final": final_table(runs, study.verdicts)}
-    for v in study.verdicts:
-        out[f"{study.domain}/intervals-{v}"] = intervals_table(study, runs, v)
-    return out
+def train_command(planned: PlannedRun, config: str, pool: str, out: str) -> list[str]:
+    """The ``pifuzz train`` arguments of a planned run (without ``--resume``)."""
+    return [
+        "pifuzz",
+        "train",
+        "--config",
+        config,
+        "--mode",
+        planned.mode,
+        "--seed",
+        str(planned.seed),
+        "--verdict",
+        planned.verdict,
+        "--pool",
+        pool,
+        "--out",
+        out,
+        "--quiet",
+        *planned.options,
+    ]
 
 
-# -- figures -----------------------------------------------------------------------------
+def code_commit() -> str:
+    """The git commit of the code that runs (``-dirty`` if the package or configs differ from it), or the
+    package's version outside a git checkout."""
+    root = Path(pifuzz_rllib.__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--", "pifuzz_rllib", "configs"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return f"pifuzz-rllib {pifuzz_rllib.__version__}"
+    return head + ("-dirty" if dirty else "")
 
 
-def intervals_data(study: Study, runs: list[RunSummary], verdict: str) -> dict:
-    """What Fig. 1 and Fig. 2 under ``verdict`` are drawn from: the interval edges, and per mode its runs and the
-    bug counts of its policies in each interval."""
-    read = [r.under(verdict) for r in runs]
-    edges = reward_edges((x for r in read for x in r.rewards), study.intervals, study.reward_range)
-    return {
-        "edges": [float(e) for e in edges],
-        "modes": {m: {"runs": len(g), "bugs": interval_bugs(g, edges)} for m, g in by_mode(read).items()},
-    }
+# -- the ledger of a run: wall time and load, as it runs --------------------------------
 
 
-def fix_rate_data(study: Study, runs: list[RunSummary]) -> dict:
-    """What the fix-rate figure is drawn from: per mode and verdict, each run's fix rate (runs without one left
-    out)."""
-    return {
-        m: {v: [x for x in (fix_rate(r, v) for r in g) if math.isfinite(x)] for v in study.verdicts}
-        for m, g in by_mode(runs).items()
-    }
+def read_ledger(path: Path) -> dict:
+    if not path.exists():
+        return {"segments": []}
+    return yaml.safe_load(path.read_text()) or {"segments": []}
 
 
-def figures(study: Study, runs: list[RunSummary]) -> dict[str, dict]:
-    """The data of each figure of one domain, by the figure's file name without its suffix."""
-    out = {f"{study.domain}-{v}": intervals_data(study, runs, v) for v in study.verdicts}
-    out[f"{study.domain}-fix-rate"] = fix_rate_data(study, runs)
-    return out
-
-
-def plot_intervals(domain: str, verdict: str, data: dict, path: Path) -> None:
-    """Fig. 1 (box plots of the bug counts per expected-reward interval, with every policy as a point) above
-    Fig. 2 (policies per interval), the modes side by side (``intervals_data``)."""
-    edges, modes = np.asarray(data["edges"]), data["modes"]
-    fig = Figure(figsize=(8, 6.5))
-    bugs_ax, count_ax = fig.subplots(2, 1, sharex=True)
-    width = 0.8 / len(modes)
-    rng = np.random.default_rng(0)  # jitter of the points only
-    for k, (mode, m) in enumerate(modes.items()):
-        cells = m["bugs"]
-        x = np.arange(len(cells)) + (k - (len(modes) - 1) / 2) * width
-        color = f"C{k}"
-        filled = [j for j, c in enumerate(cells) if c]
-        bugs_ax.boxplot(
-            [cells[j] for j in filled],
-            positions=x[filled],
-            widths=width * 0.8,
-            showfliers=False,
-            boxprops={"color": color},
-            medianprops={"color": color},
-            whiskerprops={"color": color},
-            capprops={"color": color},
-        )
-        for j in filled:
-            bugs_ax.scatter(
-                x[j] + rng.uniform(-width / 4, width / 4, len(cells[j])),
-                cells[j],
-                s=9,
-                color=color,
-                alpha=0.6,
-                label=f"{mode} ({m['runs']} runs)" if j == filled[0] else None,
-            )
-        count_ax.bar(x, [len(c) for c in cells], width, color=color, label=mode)
-    bugs_ax.set(ylabel=f"bugs per policy ({verdict})", title=f"{domain}: bugs per expected-reward interval")
-    bugs_ax.legend()
-    count_ax.set(ylabel="policies", xlabel="expected reward of the policy (greedy, from resets)")
-    count_ax.set_xticks(np.arange(len(edges) - 1), interval_labels(edges), rotation=30, ha="right")
-    fig.tight_layout()
-    save(fig, path)
-
-
-def plot_fix_rates(domain: str, verdicts: list[str], data: dict, path: Path) -> None:
-    """Per verdict and mode, each run's fix rate (points) and their mean (bar) (``fix_rate_data``)."""
-    fig = Figure(figsize=(2.5 + 2 * len(verdicts), 4))
-    ax = fig.subplots()
-    width = 0.8 / len(data)
-    for k, (mode, by_verdict) in enumerate(data.items()):
-        for i, v in enumerate(verdicts):
-            rates = by_verdict[v]
-            x = i + (k - (len(data) - 1) / 2) * width
-            ax.bar(x, np.mean(rates) if rates else 0, width, color=f"C{k}", alpha=0.5, label=mode if i == 0 else None)
-            ax.scatter([x] * len(rates), rates, color=f"C{k}", s=12)
-    ax.set_xticks(range(len(verdicts)), verdicts)
-    ax.set(ylim=(0, 1.05), ylabel="fix rate", title=f"{domain}: bug states the final policy no longer fails")
-    ax.legend()
-    fig.tight_layout()
-    save(fig, path)
-
-
-def save(fig: Figure, path: Path) -> None:
+def write_ledger(path: Path, ledger: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})  # no version stamp: stable bytes
+    write_text(path, yaml.safe_dump(ledger, sort_keys=False))
 
 
-def draw(study: Study, name: str, data: dict, folder: Path) -> None:
-    """The figure ``name`` of ``study`` from its data, as ``folder/name.png``."""
-    if name.endswith("-fix-rate"):
-        plot_fix_rates(study.domain, study.verdicts, data, folder / f"{name}.png")
-    else:
-        plot_intervals(study.domain, name.removeprefix(f"{study.domain}-"), data, folder / f"{name}.png")
+@dataclasses.dataclass
+class Running:
+    job: PlannedRun | StudyRun  # a planned run (pifuzz study run) or a recorded one (pifuzz study reproduce)
+    proc: subprocess.Popen
+    ledger_path: Path
+    ledger: dict
+    started: float
+    beat: float = 0.0
+
+    def heartbeat(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self.beat < HEARTBEAT:
+            return
+        self.beat = now
+        segment = self.ledger["segments"][-1]
+        segment["seconds"] = round(now - self.started, 1)
+        load = os.getloadavg()[0]
+        segment["load"] = [round(min(segment["load"][0], load), 2), round(max(segment["load"][1], load), 2)]
+        write_ledger(self.ledger_path, self.ledger)
 
 
-# -- values stated in the prose ------------------------------------------------------------
+def die_with_parent() -> None:
+    """In the child, before exec: die when the runner dies (Linux ``prctl(PR_SET_PDEATHSIG, SIGKILL)``)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
 
 
-def span(values: list[float], fmt: str = ".2f") -> str:
-    """One value, or the lowest and highest of several (``140.0-156.7``); ``-`` for none."""
-    values = [v for v in values if math.isfinite(v)]
-    if not values:
-        return "-"
-    low, high = min(values), max(values)
-    return f"{low:{fmt}}" if low == high else f"{low:{fmt}}-{high:{fmt}}"
+# -- the runner ----------------------------------------------------------------------------------
 
 
-def facts(study: Study, runs: list[RunSummary]) -> dict[str, str]:
-    """The numbers RESULTS.md's prose may state, by name (``<!-- value: NAME -->...<!-- /value -->``), per mode:
-    runs, final return (mean ± SD), final reset success (share of the last test's reset episodes), the final
-    ordinary return, C's distinct / total states, the episodes and share of env steps started away from resets,
-    the mean p*, and the policies tested; per domain, the tests, and those in which the `return` and
-    `return_solved` verdicts found different bug states."""
-    tests = [t for r in runs for t in r.bug_ids]
-    differ = sum(set(t["return"]) != set(t["return_solved"]) for t in tests)
-    out = {f"{study.domain}/tests": str(len(tests)), f"{study.domain}/return-differs-from-return_solved": str(differ)}
-    for mode, group in by_mode(runs).items():
-        k = f"{study.domain}/{mode}"
-        out[f"{k}/runs"] = str(len(group))
-        out[f"{k}/final-return"] = mean_sd([r.rewards[-1] for r in group if r.rewards])
-        out[f"{k}/final-success"] = span([100 * r.successes[-1] for r in group if r.successes], ".0f") + "%"
-        out[f"{k}/ordinary-return"] = span([r.ordinary_return for r in group], ".1f")
-        out[f"{k}/c"] = " / ".join(span([float(getattr(r, f)) for r in group], ".0f") for f in ("c_unique", "c_total"))
-        out[f"{k}/start-episodes"] = span([float(r.bug_starts) for r in group], ".0f")
-        out[f"{k}/start-share"] = span([100 * r.bug_start_steps / r.env_steps for r in group if r.env_steps], ".1f")
-        out[f"{k}/p-star"] = span([r.p_star_mean for r in group], ".2f")
-        out[f"{k}/policies"] = str(sum(len(r.rewards) for r in group))
-    return out
+@contextlib.contextmanager
+def locked(work: Path) -> Iterator[None]:
+    """One runner per work folder."""
+    work.mkdir(parents=True, exist_ok=True)
+    with open(work / ".lock", "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise PifuzzError(f"{work}: another pifuzz study run is using this work folder") from None
+        yield
 
 
-# -- regenerate or check -----------------------------------------------------------------
+class StudyRunner:
+    """Runs the unfinished runs of one study (see the module's docstring).
 
-VALUE = re.compile(r"<!-- value: (?P<name>[\w./-]+) -->(?P<body>.*?)<!-- /value -->")
+    A job is a run to train into ``WORK/<job.folder>``: here a planned run. The hooks ``_todo``, ``_args``,
+    ``_new_ledger`` and ``_record`` say which jobs, with which ``pifuzz train`` arguments, and what happens when one
+    finishes; ``resumes`` whether a job stopped after a checkpoint goes on from it or starts again."""
+
+    resumes = True
+    again = "it is resumed from its newest checkpoint at the next start"
+
+    def __init__(
+        self,
+        study_path: Path,
+        work: Path | None = None,
+        parallel: int = 1,
+        address: str | None = None,
+        commit: bool = False,
+        log=print,
+    ):
+        if parallel < 1:
+            raise PifuzzError(f"--parallel must be at least 1, got {parallel}")
+        self.study_path = Path(study_path)
+        self.study_dir, study = read_study(self.study_path)
+        self.work = (self.default_work(study) if work is None else Path(work)).resolve()
+        self.pool = pool_of(self.study_dir, study).resolve()
+        self.parallel, self.address, self.commit, self.log = parallel, address, commit, log
+        self.code = code_commit()
+        self.stopping = False
+        self._import_domains()
+
+    @staticmethod
+    def default_work(study: Study) -> Path:
+        return default_work(study)
+
+    def _import_domains(self) -> None:
+        """Read every planned run's config and every study's domain of the results folder now: their modules are
+        imported at the start, so a run finishing hours later meets the code the runner started with, not a
+        checkout changed meanwhile (and a bad config fails before any run)."""
+        for planned in self.study.plan:
+            load_config(planned.config or self.study_config())
+        for path in sorted(self.study_dir.parent.glob("*/study.yaml")):
+            with contextlib.suppress(PifuzzError):  # another study's problems are its own runner's
+                domain_class(read_study(path)[1].domain)
+
+    def run(self) -> list[str]:
+        """Run until every job is finished (or failed); returns the folders that failed."""
+        with locked(self.work):
+            previous = {s: signal.signal(s, self._stop) for s in (signal.SIGINT, signal.SIGTERM)}
+            try:
+                return self._loop()
+            finally:
+                for s, handler in previous.items():
+                    signal.signal(s, handler)
+
+    def _stop(self, signum, frame) -> None:
+        self.stopping = True
+
+    def _todo(self) -> list[PlannedRun]:
+        """The planned runs not recorded as finished, in the plan's order."""
+        _, study = read_study(self.study_path)
+        todo = [p for p in study.plan if run_state(self.study_dir, study, self.work, p).status != "done"]
+        self.log(f"{self.study_path}: {len(study.plan) - len(todo)} of {len(study.plan)} planned runs done")
+        return todo
+
+    def _args(self, planned: PlannedRun, out: Path) -> list[str]:
+        return train_command(planned, planned.config or self.study_config(), str(self.pool), str(out))
+
+    def _new_ledger(self, job) -> dict:
+        return {"segments": []}
+
+    def _loop(self) -> list[str]:
+        todo = self._todo()
+        for job in [j for j in todo if self._finished(j)]:  # finished, but the runner stopped before recording
+            todo.remove(job)
+            self._record(job, read_ledger(self.work / LEDGER / f"{job.folder}.yaml"))
+        running: list[Running] = []
+        failed: list[str] = []
+        while (todo or running) and not self.stopping:
+            while todo and len(running) < self.parallel:
+                running.append(self._start(todo.pop(0)))
+            time.sleep(POLL)
+            for r in list(running):
+                r.heartbeat()
+                if r.proc.poll() is None:
+                    continue
+                running.remove(r)
+                r.heartbeat(force=True)
+                if r.proc.returncode == 0 and self._finished(r.job):
+                    self._record(r.job, r.ledger)
+                else:
+                    failed.append(r.job.folder)
+                    self.log(
+                        f"{r.job.folder}: pifuzz train exited with {r.proc.returncode}; see "
+                        f"{self.work / LEDGER / (r.job.folder + '.out')} ({self.again})"
+                    )
+        if self.stopping:
+            self._stop_all(running)
+            raise KeyboardInterrupt
+        return failed
+
+    def _start(self, job) -> Running:
+        out = self.work / job.folder
+        ckpt = latest_checkpoint(out) if self.resumes else None
+        if ckpt is None and out.exists():  # killed before its first checkpoint (or never resumed): start afresh
+            shutil.rmtree(out)
+        args = self._args(job, out)
+        args += ["--resume"] if ckpt is not None else []
+        args += ["--address", self.address] if self.address else []
+        ledger_path = self.work / LEDGER / f"{job.folder}.yaml"
+        ledger = read_ledger(ledger_path) if ckpt is not None else self._new_ledger(job)
+        load = round(os.getloadavg()[0], 2)
+        ledger["segments"].append(
+            {"commit": self.code, "date": datetime.date.today().isoformat(), "seconds": 0.0, "load": [load, load]}
+        )
+        write_ledger(ledger_path, ledger)
+        self.log(f"{job.folder}: {'resumed from ' + ckpt.name if ckpt else 'started'}")
+        output = open(self.work / LEDGER / f"{job.folder}.out", "ab")  # the child's stdout and stderr
+        cmd = [sys.executable, "-m", "pifuzz_rllib.cli", *args[1:]]
+        proc = subprocess.Popen(cmd, stdout=output, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)
+        output.close()
+        return Running(job, proc, ledger_path, ledger, time.monotonic())
+
+    def study_config(self) -> str:
+        _, study = read_study(self.study_path)
+        return study.domain
+
+    def _finished(self, job) -> bool:
+        """Whether the job's work folder holds all of it: the train log's last row is iteration L (written after the
+        run's last test was folded in) and the newest checkpoint is L's."""
+        out = self.work / job.folder
+        if not (out / TRAIN_LOG).exists() or not (out / CONFIG).exists():
+            return False
+        config = load_config(out / CONFIG, import_plugins=False)
+        rows = read_train_log(out / TRAIN_LOG, config.domain.build())
+        ckpt, last = latest_checkpoint(out), config.train.iterations
+        return bool(rows) and rows[-1]["iteration"] == last and getattr(ckpt, "name", "") == f"iteration_{last:06d}"
+
+    def _record(self, planned: PlannedRun, ledger: dict) -> None:
+        out = self.work / planned.folder
+        target = self.study_dir / planned.folder
+        tmp = self.study_dir / f".{planned.folder}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        for name in COPIED:
+            shutil.copy2(out / name, tmp / name)
+        shutil.copy2(latest_checkpoint(out) / POLICY_IN_CHECKPOINT, tmp / POLICY_IN_CHECKPOINT)  # the final policy
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(tmp, target)
+        segments = ledger["segments"]
+        command = train_command(planned, planned.config or self.study_config(), self.study.pool, planned.folder)
+        entry = {
+            "folder": planned.folder,
+            "command": shlex.join(command),
+            "commit": ", ".join(dict.fromkeys(s["commit"] for s in segments)),
+            "date": segments[-1]["date"],
+            "wall_seconds": round(sum(s["seconds"] for s in segments), 1),
+            "load": [min(s["load"][0] for s in segments), max(s["load"][1] for s in segments)],
+            "segments": len(segments),
+        }
+        raw = yaml.safe_load(self.study_path.read_text())
+        raw["runs"] = [x for x in raw.get("runs", []) if x["folder"] != planned.folder] + [entry]
+        write_text(self.study_path, yaml.safe_dump(raw, sort_keys=False, allow_unicode=True))
+        self.log(
+            f"{planned.folder}: finished in {entry['wall_seconds']:.0f} s over {len(segments)} segment(s), "
+            f"load {entry['load'][0]}-{entry['load'][1]}"
+        )
+        self._regenerate()
+        if self.commit:
+            self._git_commit(planned, self.study_dir.parent)
+
+    def _regenerate(self) -> None:
+        results = self.study_dir.parent
+        try:
+            regenerate(results)
+        except PifuzzError as e:
+            self.log(f"{results}: tables not regenerated: {e}")
+
+    @property
+    def study(self) -> Study:
+        return read_study(self.study_path)[1]
+
+    def _git_commit(self, planned: PlannedRun, results: Path) -> None:
+        message = f"results/{self.study.domain}: {planned.folder} finished ({planned.mode}, seed {planned.seed})"
+        self._commit_results(message)
+
+    def _commit_results(self, message: str) -> None:
+        """git-commit the study folder, RESULTS.md and the figures (whatever the study path is relative to)."""
+        results = self.study_dir.parent
+        paths = [str(p.resolve()) for p in (self.study_dir, results / "RESULTS.md", results / "figures")]  # any cwd
+        for cmd in (["git", "add", "--", *paths], ["git", "commit", "-q", "-m", message, "--", *paths]):
+            done = subprocess.run(cmd, cwd=results, capture_output=True, text=True)
+            if done.returncode != 0:
+                self.log(f"git: {' '.join(cmd[:2])} failed: {' '.join(done.stderr.split())[:200]}")
+                return
+
+    def _stop_all(self, running: list[Running], grace: float = 60.0) -> None:
+        """SIGINT to every run (each stops its own Ray), then SIGKILL what is left after ``grace`` seconds."""
+        for r in running:
+            with contextlib.suppress(ProcessLookupError):
+                r.proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for r in running:
+            try:
+                r.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                r.proc.kill()
+                r.proc.wait()
+            r.heartbeat(force=True)
+            self.log(f"{r.job.folder}: stopped; {self.again}")
 
 
-def studies(results: Path) -> list[Path]:
-    found = sorted(p.parent for p in results.glob("*/study.yaml"))
-    if not found:
-        raise PifuzzError(f"{results}: holds no <domain>/study.yaml")
-    return found
+# -- reproducing a recorded run ------------------------------------------------------------------
+
+TIMING = {TRAIN_LOG: TRAIN_TIMING, TEST_LOG: TEST_TIMING}  # wall-time columns: the only ones equal runs may differ in
+ROWS = "(rows)"
 
 
-def twice(names: list[str]) -> list[str]:
-    return sorted({n for n in names if names.count(n) > 1})
+def default_reproduce_work(study: Study) -> Path:
+    return Path("runs") / "reproduce" / study.domain
 
 
-def regenerate(results: Path, check: bool = False) -> list[str]:
-    """Recompute every generated block, every value stated in the prose and every figure's data of
-    ``results/RESULTS.md`` (and, unless ``check``, write them and draw the figures); returns what differs from
-    the logs: blocks, values (``value NAME``) and figure data (``figures/NAME.json``), and names that are used
-    twice or are not generated."""
-    doc = results / "RESULTS.md"
-    text = doc.read_text() if doc.exists() else ""
-    found = [load_study(folder) for folder in studies(results)]
-    fresh: dict[str, str] = {"summary": summary_table(found)}
-    values: dict[str, str] = {}
-    drawn: dict[str, tuple[Study, dict]] = {}
-    for study, runs in found:
-        fresh |= blocks(study, runs)
-        values |= facts(study, runs)
-        if runs:
-            drawn |= {name: (study, data) for name, data in figures(study, runs).items()}
-    blocks_in = [m["name"] for m in BLOCK.finditer(text)]
-    values_in = [m["name"] for m in VALUE.finditer(text)]
-    committed = {m["name"]: m["body"] for m in BLOCK.finditer(text)}
-    stale = sorted(n for n in fresh if committed.get(n, "").strip() != fresh[n].strip())
-    stale += [f"value {m['name']}" for m in VALUE.finditer(text) if values.get(m["name"], m["body"]) != m["body"]]
-    stale += [f"figures/{n}.json" for n, (_, data) in drawn.items() if read_data(results, n) != canonical_json(data)]
-    problems = [f"{n} (no such block is generated)" for n in sorted(set(committed) - set(fresh))]
-    problems += [f"value {n} (no such value is generated)" for n in sorted(set(values_in) - set(values))]
-    problems += [f"{n} (used twice)" for n in twice(blocks_in)]
-    if not check:
-
-        def put(m: re.Match) -> str:
-            name = m["name"]
-            return f"<!-- generated: {name} -->\n{fresh[name]}\n<!-- end -->" if name in fresh else m[0]
-
-        def put_value(m: re.Match) -> str:
-            name = m["name"]
-            return f"<!-- value: {name} -->{values[name]}<!-- /value -->" if name in values else m[0]
-
-        text = VALUE.sub(put_value, BLOCK.sub(put, text))
-        missing = [n for n in fresh if n not in committed]
-        if missing:
-            text += "".join(f"\n<!-- generated: {n} -->\n{fresh[n]}\n<!-- end -->\n" for n in missing)
-        write_text(doc, text)
-        (results / "figures").mkdir(exist_ok=True)
-        for name, (study, data) in drawn.items():
-            write_text(results / "figures" / f"{name}.json", canonical_json(data))
-            draw(study, name, data, results / "figures")
-    return stale + problems
+def rerun_command(command: str, pool: str, out: str) -> list[str]:
+    """A recorded ``pifuzz train`` command with its pool and its output folder replaced (and no ``--resume`` or
+    ``--address``: a reproduction trains from nothing, on its own Ray)."""
+    try:
+        args = shlex.split(command)
+    except ValueError as e:
+        raise PifuzzError(f"cannot read the recorded command {command!r}: {e}") from None
+    if args[:2] != ["pifuzz", "train"]:
+        raise PifuzzError(f"the recorded command {command!r} is not a pifuzz train command")
+    kept, rest = [], args[2:]
+    while rest:
+        arg = rest.pop(0)
+        if arg in ("--pool", "--out", "--address"):
+            rest = rest[1:]
+        elif arg != "--resume" and not arg.startswith(("--pool=", "--out=", "--address=")):
+            kept.append(arg)
+    return ["pifuzz", "train", *kept, "--pool", pool, "--out", out]
 
 
-def canonical_json(data: dict) -> str:
-    return json.dumps(data, indent=1, sort_keys=True) + "\n"
+def same(a, b) -> bool:
+    """Equal, NaN equal to NaN, inside lists and mappings too."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    return a == b
 
 
-def read_data(results: Path, name: str) -> str | None:
-    path = results / "figures" / f"{name}.json"
-    return path.read_text() if path.exists() else None
+@dataclasses.dataclass(frozen=True)
+class Difference:
+    """The first place two logs differ: row ``row`` (0-based) of ``log`` in ``column``, or their row counts
+    (``column`` is ``ROWS``, after ``row`` equal rows)."""
+
+    log: str
+    row: int
+    column: str
+    recorded: object
+    reproduced: object
+
+    def line(self) -> str:
+        if self.column == ROWS:
+            return (
+                f"{self.log}: {self.recorded} rows recorded, {self.reproduced} reproduced (the first {self.row} equal)"
+            )
+        return (
+            f"{self.log} row {self.row}, column {self.column}: recorded {shorten(self.recorded)}, "
+            f"reproduced {shorten(self.reproduced)}"
+        )
+
+
+def shorten(value, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
+def first_difference(log: str, recorded: list[dict], reproduced: list[dict], columns: list[str]) -> Difference | None:
+    """The first row and column (in ``columns``' order) where ``reproduced`` differs from ``recorded``, or the row
+    counts if one is a prefix of the other; None if they are equal."""
+    for i, (a, b) in enumerate(zip(recorded, reproduced)):
+        for c in columns:
+            if not same(a[c], b[c]):
+                return Difference(log, i, c, a[c], b[c])
+    if len(recorded) != len(reproduced):
+        return Difference(log, min(len(recorded), len(reproduced)), ROWS, len(recorded), len(reproduced))
+    return None
+
+
+def log_rows(folder: Path, name: str) -> tuple[list[dict], list[str]]:
+    """The rows of a run folder's train or test log, read with the run's own domain, and the columns its file
+    holds (an older schema holds fewer; the readers fill them with defaults)."""
+    path = folder / name
+    if not path.is_file() or not (folder / CONFIG).is_file():
+        raise PifuzzError(f"{folder}: lacks {name if not path.is_file() else CONFIG}; it cannot be compared")
+    domain = load_config(folder / CONFIG, import_plugins=False).domain.build()
+    if name == TRAIN_LOG:
+        return read_train_log(path, domain), pq.read_schema(path).names
+    return [dataclasses.asdict(r) for r in read_log(path, domain)], pq.read_schema(path).names
+
+
+def compare_logs(recorded: Path, reproduced: Path) -> Difference | None:
+    """The first difference of the run folder ``reproduced`` from ``recorded``: the train logs, then the test logs,
+    row for row in every column the recorded log holds except the wall-time ones (``TIMING``); None if equal."""
+    for name, timing in TIMING.items():
+        theirs, columns = log_rows(recorded, name)
+        ours, _ = log_rows(reproduced, name)
+        found = first_difference(name, theirs, ours, [c for c in columns if c not in timing])
+        if found is not None:
+            return found
+    return None
+
+
+def config_differences(recorded: Path, reproduced: Path) -> list[str]:
+    """``key: recorded → reproduced`` for each dotted key of the two runs' resolved configs that differs (the pool's
+    path aside): where to look first when their logs differ."""
+
+    def flat(node: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in node.items():
+            out |= flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v}
+        return out
+
+    a, b = (flat(load_config(f / CONFIG, import_plugins=False).model_dump(mode="json")) for f in (recorded, reproduced))
+    keys = sorted(k for k in set(a) | set(b) if k != "train.pool" and a.get(k) != b.get(k))
+    return [f"{k}: {a.get(k)!r} → {b.get(k)!r}" for k in keys]
+
+
+class Reproducer(StudyRunner):
+    """Trains recorded runs of a study again with their recorded commands (``pifuzz study reproduce``).
+
+    Each run trains from nothing into ``WORK/<folder>`` (a reproduction is never resumed: a resumed run's later rows
+    are not an uninterrupted run's); the recorded files are only read while it runs. When it finishes, its train and
+    test logs are compared row for row with the recorded ones (``compare_logs``), the outcome is appended to the
+    run's ``reproductions`` in the study file (commit, date, wall time, equal or the first difference), and, if the
+    logs are equal and the recorded run lacks its final policy, the reproduced ``policy.parquet`` is added to the
+    run's folder (atomically). Then RESULTS.md is regenerated (and, with ``commit``, committed)."""
+
+    resumes = False
+    again = "it starts again from nothing at the next start: a reproduction is never resumed"
+
+    def __init__(self, study_path: Path, folders: list[str], work: Path | None = None, parallel: int = 1, **kwargs):
+        super().__init__(study_path, work, parallel, **kwargs)
+        recorded = {r.folder: r for r in self.study.runs}
+        unknown = [f for f in folders if f not in recorded]
+        if unknown or not folders:
+            raise PifuzzError(
+                f"{self.study_path}: {', '.join(unknown) or 'no folder given'}: not a recorded run "
+                f"(recorded: {', '.join(recorded) or 'none'})"
+            )
+        self.jobs = [recorded[f] for f in dict.fromkeys(folders)]
+        self.outcomes: dict[str, Difference | None] = {}
+        study_dir = self.study_dir.resolve()
+        if self.work == study_dir or study_dir in self.work.parents or self.work in study_dir.parents:
+            raise PifuzzError(f"{self.work}: the work folder holds or is inside the study folder; give a fresh --work")
+        for job in self.jobs:
+            rerun_command(job.command, str(self.pool), job.folder)  # a bad recorded command fails before any run
+            for name in COPIED:
+                if not (self.study_dir / job.folder / name).is_file():
+                    raise PifuzzError(f"{self.study_dir / job.folder}: lacks {name}; there is nothing to compare")
+            out, ledger = self.work / job.folder, read_ledger(self.work / LEDGER / f"{job.folder}.yaml")
+            if out.exists() and ledger.get("reproduces") != job.command:
+                raise PifuzzError(f"{out}: exists and is not a reproduction of {job.folder}; give a fresh --work")
+
+    @staticmethod
+    def default_work(study: Study) -> Path:
+        return default_reproduce_work(study)
+
+    def _todo(self) -> list[StudyRun]:
+        self.log(f"{self.study_path}: reproducing {len(self.jobs)} recorded run(s) in {self.work}")
+        for job in self.jobs:
+            if job.segments > 1:
+                self.log(
+                    f"{job.folder}: recorded in {job.segments} segments (resumed from a checkpoint): its rows past "
+                    "that checkpoint are not an uninterrupted run's, so an uninterrupted reproduction differs there"
+                )
+        return list(self.jobs)
+
+    def _args(self, job: StudyRun, out: Path) -> list[str]:
+        return rerun_command(job.command, str(self.pool), str(out))
+
+    def _new_ledger(self, job: StudyRun) -> dict:
+        return {"reproduces": job.command, "segments": []}
+
+    def _record(self, job: StudyRun, ledger: dict) -> None:
+        out, target = self.work / job.folder, self.study_dir / job.folder
+        found = compare_logs(target, out)
+        for line in config_differences(target, out):
+            self.log(f"{job.folder}: the configs differ in {line}")
+        policy = target / POLICY_IN_CHECKPOINT
+        added = found is None and not policy.exists()
+        if added:
+            with atomic_path(policy) as tmp:
+                shutil.copyfile(latest_checkpoint(out) / POLICY_IN_CHECKPOINT, tmp)
+        segments = ledger["segments"]
+        entry = {
+            "commit": ", ".join(dict.fromkeys(s["commit"] for s in segments)),
+            "date": segments[-1]["date"],
+            "wall_seconds": round(sum(s["seconds"] for s in segments), 1),
+            "equal": found is None,
+        }
+        if found is not None:
+            entry["difference"] = found.line()
+        raw = yaml.safe_load(self.study_path.read_text())
+        for run in raw["runs"]:
+            if run["folder"] == job.folder:
+                run["reproductions"] = [*run.get("reproductions", []), entry]
+        write_text(self.study_path, yaml.safe_dump(raw, sort_keys=False, allow_unicode=True))
+        self.outcomes[job.folder] = found
+        if found is None:
+            self.log(
+                f"{job.folder}: reproduced in {entry['wall_seconds']:.0f} s: train and test logs equal to the recorded "
+                f"ones row for row" + (f"; its final policy added as {policy}" if added else "")
+            )
+        else:
+            self.log(f"{job.folder}: reproduced in {entry['wall_seconds']:.0f} s: differs at {found.line()}")
+        self._regenerate()
+        if self.commit:
+            verdict = "equal" if found is None else "differs"
+            self._commit_results(f"results/{self.study.domain}: {job.folder} reproduced at {self.code} ({verdict})")
