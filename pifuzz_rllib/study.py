@@ -373,6 +373,9 @@ class StudyRunner:
         for name in COPIED:
             shutil.copy2(out / name, tmp / name)
         shutil.copy2(latest_checkpoint(out) / POLICY_IN_CHECKPOINT, tmp / POLICY_IN_CHECKPOINT)  # the final policy
+        # the config names the pool as the recorded command does (beside study.yaml), not by this machine's path
+        text = (tmp / CONFIG).read_text()
+        (tmp / CONFIG).write_text(text.replace(f"pool: {self.pool}", f"pool: {self.study.pool}"))
         if target.exists():
             shutil.rmtree(target)
         os.replace(tmp, target)

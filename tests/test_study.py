@@ -146,6 +146,8 @@ def test_a_study_killed_mid_run_resumes_and_records_only_finished_runs(cut_study
         assert r["wall_seconds"] > 0 and len(r["load"]) == 2 and r["commit"] and "--mode" in r["command"]
         names = sorted(p.name for p in (study.parent / r["folder"]).iterdir())
         assert names == ["config.yaml", "policy.parquet", "test-log.parquet", "train-log.parquet"]
+        recorded_pool = yaml.safe_load((study.parent / r["folder"] / "config.yaml").read_text())["train"]["pool"]
+        assert recorded_pool == yaml.safe_load(study.read_text())["pool"]  # as the command names it, no machine path
     recorded = {p.name: p.read_bytes() for p in (study.parent / "standard-seed0").iterdir()}
     assert recorded == at_kill["recorded"]  # a finished run is never run again
     kept = int(guided.checkpoint.removeprefix("iteration_"))

@@ -59,5 +59,5 @@ train:
     gamma: 0.99
     lambda_: 0.95
     entropy_coeff: 0.05
-  pool: /work/main/results/dynamic-obstacles/pool.parquet
+  pool: pool.parquet
 seed: 0

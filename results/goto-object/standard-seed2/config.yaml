@@ -65,5 +65,5 @@ train:
     replay_buffer_config:
       type: EpisodeReplayBuffer
       capacity: 100000
-  pool: /work/main/results/goto-object/pool.parquet
+  pool: pool.parquet
 seed: 2

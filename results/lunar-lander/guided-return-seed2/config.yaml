@@ -58,5 +58,5 @@ train:
     vf_clip_param: 1000.0
     grad_clip: 0.5
     vf_loss_coeff: 0.5
-  pool: /work/main/results/lunar-lander/lunar-guard.parquet
+  pool: lunar-guard.parquet
 seed: 2
