@@ -275,3 +275,29 @@ def test_ppo_trains_to_the_same_weights_with_either_simulator(ray_session):
     assert vector_envs == [["SyncVectorEnv"], ["BatchVectorEnv"]]
     assert weights[0].keys() == weights[1].keys()
     assert all(np.array_equal(weights[0][k], weights[1][k]) for k in weights[0])
+
+
+def test_the_fuzzer_builds_the_same_pool_on_either_simulator():
+    """With ``sim: batched`` the domain's ``make_env`` is a one-slot simulator (``SimEnv``): π-fuzz's walks,
+    snapshots and relaxations give the pool highway-env gives, state for state."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.fuzzer import fuzz
+
+    settings = load_config("highway", **{"fuzz.pairs": 12}).fuzz
+    a = fuzz(domains.get("highway"), settings, seed=3)
+    b = fuzz(domains.get("highway", sim="batched"), settings, seed=3)
+    assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
+    assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
+    assert np.array_equal(a.obs, b.obs)
+
+
+def test_a_simulated_env_renders_its_state_with_highway_env():
+    from pifuzz_rllib.render import frame
+
+    env = domains.get("highway", sim="batched").make_env()
+    env.reset(seed=4)
+    env.step(3)
+    ref = domains.get("highway").make_env()
+    ref.reset(seed=4)
+    ref.step(3)
+    assert np.array_equal(frame(env), frame(ref))

@@ -32,9 +32,12 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
+import gymnasium as gym
+import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
+from pifuzz_rllib.core.domains.base import StateRecord
 from pifuzz_rllib.core.domains.traffic import TrafficDomain
 
 SIMS = ("highway-env", "batched")
@@ -63,9 +66,35 @@ class Highway(TrafficDomain):
             return None
         from pifuzz_rllib.core.domains.highway_sim import HighwaySim
 
-        env = self.make_env()
+        env = self.reference_env()
         env.reset(seed=0)
         return HighwaySim(env, size)
+
+    # With sim: batched, make_env's env is one slot of the simulator (SimEnv): the fuzzer, check-domain, score
+    # and replay step it as they step highway-env's.
+    def make_env(self) -> gym.Env:
+        if not self.batched():
+            return self.reference_env()
+        from pifuzz_rllib.core.domains.highway_sim import SimEnv
+
+        return SimEnv(self)
+
+    def snapshot(self, env: gym.Env) -> StateRecord:
+        return env.sim.snapshot(0) if hasattr(env, "sim") else super().snapshot(env)
+
+    def _restore(self, env: gym.Env, state: StateRecord) -> Any:
+        return env.sim.restore(0, state) if hasattr(env, "sim") else super()._restore(env, state)
+
+    def reseed(self, env: gym.Env, seed: int) -> None:
+        if hasattr(env, "sim"):
+            env.sim.reseed(0, seed)
+        else:
+            super().reseed(env, seed)
+
+    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
+        if hasattr(env, "sim"):
+            return env.sim.outcomes([0], np.array([terminated]))[0]
+        return super().outcome(env, reward, terminated, truncated, info)
 
 
 DOMAIN = Highway

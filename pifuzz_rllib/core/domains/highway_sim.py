@@ -34,6 +34,7 @@ import dataclasses
 import types
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from highway_env import utils
 from highway_env.envs.common.action import DiscreteMetaAction
@@ -842,12 +843,16 @@ class HighwaySim:
         self.load(slot, reset_state(u.config, u.action_type.target_speeds, seed))
         return self.observe([slot])[0]
 
+    def reseed(self, slot: int, seed: int) -> None:
+        """``TrafficDomain.reseed``: a fresh RNG for ``slot`` (highway's steps draw none; records carry it)."""
+        self.records[slot] = {**self.records[slot], "rng": rng_record(np.random.default_rng(seed))}
+
     def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray:
         """``Domain.restore`` into ``slot``: the state of ``state``, its RNG reseeded with ``seed`` (highway's steps
         draw nothing from it; snapshots carry it); its observation, flat."""
         self.load(slot, state)
         if seed is not None:
-            self.records[slot] = {**self.records[slot], "rng": rng_record(np.random.default_rng(seed))}
+            self.reseed(slot, seed)
         return self.observe([slot])[0]
 
     def step(self, slots: Any, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -871,3 +876,32 @@ class HighwaySim:
         slots = np.asarray(slots, dtype=np.int64)
         with np.errstate(all="ignore"):
             return observe(self.t.take(slots), self.params).reshape(len(slots), -1)
+
+
+class SimEnv(gym.Env):
+    """One env on a one-slot ``HighwaySim``, as a gymnasium ``Env``: the highway domain's ``make_env`` with
+    ``sim: batched``. Its steps, observations and records are highway-env's; ``render`` draws the current state
+    with highway-env (restored into the domain's reference env)."""
+
+    def __init__(self, domain: Any):
+        self.domain, self.sim = domain, domain.batch(1)
+        self.observation_space, self.action_space = self.sim.observation_space, self.sim.action_space
+        self.render_mode: str | None = None
+        self._drawn: Any = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return self.sim.reset(0, seed), {}
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated = self.sim.step(np.array([0]), np.array([int(action)]))
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), {}
+
+    def render(self) -> Any:
+        from pifuzz_rllib.core.domains.traffic import TrafficDomain
+
+        if self._drawn is None:
+            self._drawn = self.domain.reference_env()
+        TrafficDomain._restore(self.domain, self._drawn, self.sim.snapshot(0))
+        self._drawn.unwrapped.render_mode = self.render_mode
+        return self._drawn.unwrapped.render()

@@ -305,6 +305,10 @@ class TrafficDomain(Domain):
         return {}
 
     def make_env(self) -> gym.Env:
+        return self.reference_env()
+
+    def reference_env(self) -> gym.Env:
+        """highway-env's own env with the domain's wrappers (``make_env``'s, unless a simulator replaces it)."""
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*is out of date.*")
             env = gym.make(self.env_id, config=self._config())
@@ -434,7 +438,7 @@ def _scratch(d: TrafficDomain) -> Any:
     """A per-process unwrapped env of ``d``, to evaluate records (never stepped)."""
     key = (type(d), tuple(sorted(d.options().items())))
     if key not in _SCRATCH:
-        _SCRATCH[key] = d.make_env().unwrapped
+        _SCRATCH[key] = d.reference_env().unwrapped
     return _SCRATCH[key]
 
 
