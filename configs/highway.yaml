@@ -5,6 +5,7 @@ domain:
   name: highway
   options:
     remove: 2        # π-fuzz: remove 2 other cars
+    sim: batched     # highway-env's highway as NumPy arrays, bit for bit the same (docs/method.md)
 fuzz:
   pairs: 1000        # the paper's pool size for highway
   ct: 0.25           # π-fuzz's 3.6 is for its own grid model; our Kinematics observation is

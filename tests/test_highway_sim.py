@@ -30,7 +30,7 @@ def plain(state: dict) -> dict:
 def side_by_side(states: list[dict], actions, steps: int) -> int:
     """Step highway-env and the simulator (all states at once) ``steps`` times or to the episode's end, and
     assert every step equal; return the steps compared. ``actions(obs batch, k) -> actions``."""
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     refs = [d.make_env() for _ in states]
     sim = HighwaySim(_reset(d.make_env()), len(states))
     obs = []
@@ -65,7 +65,7 @@ def _reset(env):
 
 
 def reset_states(seeds) -> list[dict]:
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     env = d.make_env()
     out = []
     for seed in seeds:
@@ -76,7 +76,7 @@ def reset_states(seeds) -> list[dict]:
 
 def walked_states(seeds, relax: bool) -> list[dict]:
     """States a few random steps into an episode, as the fuzzer reaches them (relaxed: as s' of a pair)."""
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     env = d.make_env()
     out = []
     for seed in seeds:
@@ -113,7 +113,7 @@ def test_numpy_elementwise_functions_equal_the_scalar_calls_of_highway_env():
 
 
 def test_a_reset_places_the_vehicles_as_highway_envs_own_reset():
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     env = d.make_env()
     sim = HighwaySim(_reset(d.make_env()), 2)
     for seed in range(20):
@@ -140,7 +140,7 @@ def test_steps_from_restored_pool_states_equal_highway_env():
 
 def test_a_crashed_ego_keeps_stepping_as_in_highway_env():
     """After the ego's crash highway-env keeps simulating (the oracle stops there; a stepping user may not)."""
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     env = d.make_env()
     env.reset(seed=3)
     while not env.step(0)[2]:  # LANE_LEFT until it crashes
@@ -157,7 +157,7 @@ def test_a_crashed_ego_keeps_stepping_as_in_highway_env():
 
 
 def test_oracle_verdicts_are_the_same_with_either_simulator():
-    d_ref, d_sim = domains.get("highway"), domains.get("highway", sim="batched")
+    d_ref, d_sim = domains.get("highway", sim="highway-env"), domains.get("highway", sim="batched")
     s = walked_states(range(20, 24), relax=False)
     rng = np.random.default_rng(0)
     pairs = [(i, d_ref.relax(state, rng), state) for i, state in enumerate(s)]
@@ -179,7 +179,7 @@ def test_the_simulator_option_does_not_change_which_pools_a_domain_accepts(tmp_p
 
 
 def test_a_state_outside_the_simulated_scope_is_refused_in_one_line():
-    d = domains.get("highway")
+    d = domains.get("highway", sim="highway-env")
     sim = HighwaySim(_reset(d.make_env()), 1)
     state = reset_states([0])[0]
     routed = {**state, "vehicles": [dict(v) for v in state["vehicles"]]}
@@ -215,7 +215,7 @@ def test_the_batched_vector_env_starts_and_autoresets_as_a_sync_vector_env_of_bu
     from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
     from pifuzz_rllib.rllib.callbacks import make_training_env
 
-    d_ref, d_sim = domains.get("highway"), domains.get("highway", sim="batched")
+    d_ref, d_sim = domains.get("highway", sim="highway-env"), domains.get("highway", sim="batched")
     ref = gym.vector.SyncVectorEnv([lambda k=k: make_training_env(d_ref, 7, 1, k) for k in range(3)])
     vec = BatchVectorEnv(d_sim, d_sim.batch(3), 7)
     vec.set_worker_index(1)
@@ -284,7 +284,7 @@ def test_the_fuzzer_builds_the_same_pool_on_either_simulator():
     from pifuzz_rllib.core.fuzzer import fuzz
 
     settings = load_config("highway", **{"fuzz.pairs": 12}).fuzz
-    a = fuzz(domains.get("highway"), settings, seed=3)
+    a = fuzz(domains.get("highway", sim="highway-env"), settings, seed=3)
     b = fuzz(domains.get("highway", sim="batched"), settings, seed=3)
     assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
     assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
@@ -297,7 +297,7 @@ def test_a_simulated_env_renders_its_state_with_highway_env():
     env = domains.get("highway", sim="batched").make_env()
     env.reset(seed=4)
     env.step(3)
-    ref = domains.get("highway").make_env()
+    ref = domains.get("highway", sim="highway-env").make_env()
     ref.reset(seed=4)
     ref.step(3)
     assert np.array_equal(frame(env), frame(ref))

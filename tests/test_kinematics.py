@@ -10,7 +10,7 @@ from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.domains.kinematics import NumpyKinematics
 
 CASES = [
-    ("highway", {}),  # features_range left to highway-env's lane-based default
+    ("highway", {"sim": "highway-env"}),  # features_range left to highway-env's lane-based default
     ("intersection", {}),  # absolute coordinates, padding rows (15 slots)
     ("intersection", {"absolute": False, "see_behind": True, "observe_intentions": True}),
 ]
@@ -45,7 +45,7 @@ def test_observation_equals_highway_envs_at_every_step(name, options):
 
 
 def test_shuffled_order_is_left_to_highway_env():
-    env = domains.get("highway").make_env()
+    env = domains.get("highway", sim="highway-env").make_env()
     env.reset(seed=0)
     obs_type = env.unwrapped.observation_type
     obs_type.order = "shuffled"

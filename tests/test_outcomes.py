@@ -163,7 +163,8 @@ def test_goto_object_done_beside_the_target_is_a_success_and_elsewhere_a_failure
 
 
 def traffic(name):
-    d = domains.get(name)
+    """highway-env's own env (highway's reference simulator), whose vehicles the tests move by hand."""
+    d = domains.get(name, **({"sim": "highway-env"} if name == "highway" else {}))
     env = d.make_env()
     env.reset(seed=0)
     return d, env, env.unwrapped

@@ -16,9 +16,9 @@ vehicles, the ego, the counters and the RNG are kept as they were.
 Why easier: fewer vehicles to collide with, and more room to change lanes
 and keep a high speed.
 
-Simulator (option ``sim``): ``highway-env`` (the reference: one env at a time) or ``batched``
-(``highway_sim.HighwaySim``: the oracle steps its whole batch in one call, with the same
-observations, rewards and crashes, bit for bit). The records are the same either way, so a pool
+Simulator (option ``sim``): ``batched`` (the default: ``highway_sim.HighwaySim``; the oracle and the
+env runners step their whole batch in one call, ``make_env`` is one slot of it) or ``highway-env``
+(the reference, one env at a time): the same observations, rewards, crashes and records, bit for bit. The records are the same either way, so a pool
 fuzzed with one is tested with the other.
 
 Not a strict superset of solutions: IDM followers react to a removed leader
@@ -51,7 +51,7 @@ class Highway(TrafficDomain):
     survival_is_success: ClassVar[bool] = True  # the task: drive the whole episode without crashing
     runtime_options: ClassVar[tuple[str, ...]] = ("sim",)
 
-    sim: str = "highway-env"
+    sim: str = "batched"  # equal to highway-env bit for bit (tests/test_highway_sim.py); "highway-env": the reference
 
     def __post_init__(self) -> None:
         super().__post_init__()
