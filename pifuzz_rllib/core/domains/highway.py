@@ -18,8 +18,8 @@ and keep a high speed.
 
 Simulator (option ``sim``): ``batched`` (the default: ``highway_sim.HighwaySim``; the oracle and the
 env runners step their whole batch in one call, ``make_env`` is one slot of it) or ``highway-env``
-(the reference, one env at a time): the same observations, rewards, crashes and records, bit for bit. The records are the same either way, so a pool
-fuzzed with one is tested with the other.
+(the reference, one env at a time): the same observations, rewards, crashes and records, bit for
+bit, so a pool fuzzed with one is tested with the other.
 
 Not a strict superset of solutions: IDM followers react to a removed leader
 and accelerate, and MOBIL may now move a car into the freed gap, possibly
