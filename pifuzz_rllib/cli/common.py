@@ -20,6 +20,10 @@ FLAGS = {
     "fuzz.solvable_by": "--solvable-by",
     "fuzz.solvable_runs": "--solvable-runs",
     "fuzz.guard": "--guard",
+    "fuzz.search": "--search",
+    "fuzz.seconds": "--seconds",
+    "fuzz.ct": "--ct",
+    "fuzz.fmb": "--fmb",
     "oracle.runs": "--runs",
     "oracle.batch": "--batch",
     "oracle.discount": "--discount",
@@ -106,7 +110,8 @@ def policy_source(spec: str, env, trust: bool = False):
 
 
 def fuzz_pool(config, policy, address: str | None, quiet: bool, trust: bool = False):
-    """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``)."""
+    """π-fuzz with a progress bar: in this process, or on Ray workers (``fuzz.workers``, ``address``). A line on
+    stderr says so when pairs stop coming (``fuzzer.PoolBuilder``)."""
     from tqdm import tqdm
 
     domain = config.domain.build()
@@ -117,23 +122,27 @@ def fuzz_pool(config, policy, address: str | None, quiet: bool, trust: bool = Fa
         def progress(n: int) -> None:
             bar.update(n - bar.n)
 
+        def notice(line: str) -> None:
+            tqdm.write(f"pifuzz fuzz: {line}", file=sys.stderr)
+
         if config.fuzz.workers == 1 and not address:
-            return _fuzz_here(domain, config, policy, progress, reference)
+            return _fuzz_here(domain, config, policy, progress, reference, notice)
         from pifuzz_rllib.distributed.fuzz_workers import fuzz_on_workers
         from pifuzz_rllib.distributed.session import start_ray
 
         start_ray(address)
-        return fuzz_on_workers(domain, config.fuzz, config.seed, config.fuzz.workers, policy, progress, reference)
+        fuzz = config.fuzz
+        return fuzz_on_workers(domain, fuzz, config.seed, fuzz.workers, policy, progress, reference, notice)
 
 
-def _fuzz_here(domain, config, policy, progress, reference):
+def _fuzz_here(domain, config, policy, progress, reference, notice):
     """π-fuzz in this process; RLlib is imported only if a policy is a checkpoint's weights."""
     from pifuzz_rllib.core.fuzzer import fuzz
     from pifuzz_rllib.core.policies import batched
 
     if all(p is None or callable(p) for p in (policy, reference)):
         judge = None if reference is None else batched(reference)
-        return fuzz(domain, config.fuzz, config.seed, policy, progress, judge)
+        return fuzz(domain, config.fuzz, config.seed, policy, progress, judge, notice)
     from pifuzz_rllib.distributed.fuzz_workers import fuzz_from
 
-    return fuzz_from(domain, config.fuzz, config.seed, policy, progress, reference)
+    return fuzz_from(domain, config.fuzz, config.seed, policy, progress, reference, notice)

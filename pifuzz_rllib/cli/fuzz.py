@@ -6,31 +6,60 @@ import argparse
 import time
 
 from pifuzz_rllib.cli.common import FLAGS, TRUST_HELP, fuzz_pool, output_file, policy_source, set_options
+from pifuzz_rllib.core.errors import Incomplete
+
+NEEDED = {"fuzz.pairs": "--pairs", "fuzz.ct": "--ct", "fuzz.fmb": "--fmb"}  # what a config would otherwise give
+
+
+def _config(args: argparse.Namespace):
+    """The run config: ``--config``, or ``--domain MODULE:CLASS`` (its default options) with the fuzz flags."""
+    from pifuzz_rllib.core import domains
+    from pifuzz_rllib.core.config import domain_config, load_config
+    from pifuzz_rllib.core.errors import PifuzzError
+
+    given = set_options(
+        {
+            "fuzz.pairs": args.pairs,
+            "fuzz.ct": args.ct,
+            "fuzz.fmb": args.fmb,
+            "fuzz.workers": args.workers,
+            "fuzz.search": args.search,
+            "fuzz.seconds": args.seconds,
+            "fuzz.solvable_by": args.solvable_by,
+            "fuzz.solvable_runs": args.solvable_runs,
+            "fuzz.guard": True if args.guard else None,
+            "seed": args.seed,
+        }
+    )
+    if (args.config is None) == (args.domain is None):
+        raise PifuzzError("pass either --config CONFIG or --domain MODULE:CLASS")
+    if args.config is not None:
+        return load_config(args.config, FLAGS, **given)
+    if not domains.is_spec(args.domain):
+        raise PifuzzError(f"--domain {args.domain!r}: expected MODULE:CLASS or path/to/file.py:CLASS (or --config)")
+    missing = [flag for key, flag in NEEDED.items() if key not in given]
+    if missing:
+        raise PifuzzError(f"--domain {args.domain}: no config gives {', '.join(missing)}: pass them")
+    return domain_config(args.domain, flags=FLAGS, **given)
 
 
 def _fuzz(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.fuzzer import FuzzStalled
     from pifuzz_rllib.io.pool import write_pool
 
-    config = load_config(
-        args.config,
-        FLAGS,
-        **set_options(
-            {
-                "fuzz.pairs": args.pairs,
-                "fuzz.workers": args.workers,
-                "fuzz.solvable_by": args.solvable_by,
-                "fuzz.solvable_runs": args.solvable_runs,
-                "fuzz.guard": True if args.guard else None,
-                "seed": args.seed,
-            }
-        ),
-    )
+    config = _config(args)
     domain = config.domain.build()
     output_file(args.out, args.force)
     policy = policy_source(args.policy, domain.make_env(), args.trust_pickled_checkpoint) if args.policy else None
     start = time.perf_counter()
-    pool = fuzz_pool(config, policy, args.address, args.quiet, args.trust_pickled_checkpoint)
+    try:
+        pool = fuzz_pool(config, policy, args.address, args.quiet, args.trust_pickled_checkpoint)
+    except FuzzStalled as e:  # keep what was found, and say why the fuzz stopped
+        if not len(e.partial):
+            raise
+        e.partial.fuzz["policy"] = args.policy
+        write_pool(args.out, e.partial)
+        raise Incomplete(f"{e}; the {len(e.partial)} pairs found -> {args.out}") from None
     pool.fuzz["policy"] = args.policy
     write_pool(args.out, pool)
     c = pool.fuzz["counters"]
@@ -38,21 +67,45 @@ def _fuzz(args: argparse.Namespace) -> None:
         f"{len(pool)} pairs for {domain.name} in {time.perf_counter() - start:.1f} s "
         f"({c['iterations']} iterations, {c['env_steps']} env steps) -> {args.out}"
     )
+    if pool.fuzz["ended_by"] == "seconds":
+        print(
+            f"the time budget (--seconds {config.fuzz.seconds:g}) ended the fuzz: the pool has {len(pool)} of the "
+            f"{config.fuzz.pairs} pairs asked for"
+        )
     if config.fuzz.guard:
         print(f"guard: {c['guarded']} novel states refused")
     if config.fuzz.solvable_by:
         tried = len(pool) + c["not_solvable"]
         print(
             f"solvable by {config.fuzz.solvable_by}: kept {len(pool)} of {tried} novel states "
-            f"({len(pool) / tried:.0%}; {config.fuzz.solvable_runs} runs each, {c['solvable_env_steps']} env steps)"
+            f"({len(pool) / max(1, tried):.0%}; {config.fuzz.solvable_runs} runs each at most, "
+            f"{c['solvable_env_steps']} env steps; {config.fuzz.search} search)"
         )
 
 
 def add_parsers(sub) -> None:
     """``fuzz``."""
     f = sub.add_parser("fuzz", help="build a pair pool D with π-fuzz")
-    f.add_argument("--config", required=True, help="run config: a shipped config's name (lunar-lander) or a path")
+    f.add_argument("--config", help="run config: a shipped config's name (lunar-lander) or a path")
+    f.add_argument(
+        "--domain",
+        metavar="PLUGIN",
+        help="instead of --config: a plugin domain (MODULE:CLASS or path/to/file.py:CLASS; imported, which runs "
+        "its code) with its default options and the oracle's defaults; needs --pairs, --ct and --fmb",
+    )
     f.add_argument("--pairs", type=int, help="pool size (overrides fuzz.pairs)")
+    f.add_argument("--ct", type=float, help="CT, the novelty threshold (overrides fuzz.ct)")
+    f.add_argument("--fmb", type=int, help="FMB: a mutation takes 1 to FMB-1 actions (overrides fuzz.fmb)")
+    f.add_argument(
+        "--search",
+        choices=("plain", "solvable"),
+        help="plain: π-fuzz's search; solvable: search from the states --solvable-by solves (fuzz.search)",
+    )
+    f.add_argument(
+        "--seconds",
+        type=float,
+        help="time budget: end the fuzz after this many seconds with the pairs found so far (fuzz.seconds)",
+    )
     f.add_argument("--seed", type=int, help="seed (overrides seed)")
     f.add_argument(
         "--policy",

@@ -82,9 +82,27 @@ class FuzzConfig(_Strict):
         "succeeds in at least one of solvable_runs runs",
     )
     solvable_runs: int = Field(3, ge=1, description="M: runs of the solvable_by policy per candidate state")
-    stall_iterations: int = Field(
-        500_000, gt=0, description="give up after this many iterations in a row without a new pair (CT too high)"
+    search: Literal["plain", "solvable"] = Field(
+        "plain",
+        description="plain: π-fuzz's search (every novel state is a seed); solvable: mutate only the states that "
+        "passed solvable_by (and the first reset state), the solvable_by policy making the p_policy moves when no "
+        "policy is given (docs/method.md)",
     )
+    seconds: float | None = Field(
+        None, gt=0, description="time budget: end the fuzz after this many seconds with the pairs found so far"
+    )
+    stall_iterations: int = Field(
+        100_000,
+        gt=0,
+        description="give up after this many candidates in a row without a new pair (CT too high), counted in "
+        "rounds of 100 per worker; the pairs found so far are kept",
+    )
+
+    @pydantic.model_validator(mode="after")
+    def _solvable_search_has_its_policy(self) -> FuzzConfig:
+        if self.search == "solvable" and self.solvable_by is None:
+            raise ValueError("fuzz.search: solvable searches from the states a policy solves: set fuzz.solvable_by")
+        return self
 
 
 class OracleConfig(_Strict):
@@ -267,7 +285,22 @@ def load_config(
     NAME_OR_PATH`` (a relative path is relative to the config's folder) and change some of its keys. With
     ``import_plugins=False`` (a config read out of a data file) a plugin domain it names must have been named by
     the user already (``domains.named_class``): reading it imports nothing."""
-    raw = _read_raw(path)
+    return _configured(_read_raw(path), str(path), flags, import_plugins, overrides)
+
+
+def domain_config(
+    name: str, options: dict | None = None, fuzz: dict | None = None, flags: dict[str, str] | None = None, **overrides
+) -> RunConfig:
+    """The run config of a domain named without a config file (a plugin, ``MODULE:CLASS``): the domain with
+    ``options`` (none: its own defaults), the fuzz section ``fuzz`` (e.g. a pool's settings; none: only what
+    ``overrides`` set), the oracle's defaults and seed 0, with ``overrides`` and ``flags`` as ``load_config``
+    takes them."""
+    raw = {"domain": {"name": name, "options": dict(options or {})}, "fuzz": dict(fuzz or {})}
+    return _configured(raw, name, flags, True, overrides)
+
+
+def _configured(raw: dict, path: str, flags: dict[str, str] | None, import_plugins: bool, overrides: dict):
+    """``raw`` with the dotted ``overrides`` set, validated as a ``RunConfig`` (``path`` names it in errors)."""
     for dotted, value in overrides.items():
         node = raw
         *parents, leaf = dotted.split(".")
@@ -277,7 +310,7 @@ def load_config(
                 raise PifuzzError(f"{path}: override {dotted}: {p} is not a mapping")
         node[leaf] = value
     names = {k: v for k, v in (flags or {}).items() if k in overrides}
-    return validate(RunConfig, raw, str(path), names, {"import_plugins": import_plugins})
+    return validate(RunConfig, raw, path, names, {"import_plugins": import_plugins})
 
 
 def _flagged(loc: tuple, msg: str, flags: dict[str, str]) -> str | None:

@@ -1,6 +1,6 @@
 """π-fuzz's fuzzer (Eniser et al. 2022): builds the pair pool D.
 
-The seed pool starts from one reset state. Each iteration:
+The seed pool starts from one reset state. Each iteration (one *candidate*):
 
 1. pick a pool seed (probability ``p_seed``) or a fresh reset state;
 2. mutate it by 1..FMB-1 actions, each the policy's with probability
@@ -14,16 +14,27 @@ The seed pool starts from one reset state. Each iteration:
    (``fuzz.solvable_by``: a state nobody can solve cannot show a bug).
 
 A novel, relaxable state s joins the seed pool; if it passes the filters of
-step 5 it also becomes the pair (relax(s), s). So the filters choose which of
-π-fuzz's states become pairs without changing where π-fuzz explores.
-Everything draws from one generator seeded by ``seed``, so the same seed gives
-the same pool.
+step 5 it also becomes the pair (relax(s), s). So with ``fuzz.search: plain``
+(π-fuzz) the filters choose which of π-fuzz's states become pairs without
+changing where π-fuzz explores. ``fuzz.search: solvable`` (a departure from
+π-fuzz, docs/method.md) mutates only the states that passed the filters (and
+the first reset state), and lets the reference policy make the p_policy moves
+when no policy is given; the novelty test (CT, against every novel state) and
+the relaxation stay π-fuzz's.
+
+The search runs in rounds of ``ROUND`` candidates (``Search.run``);
+``PoolBuilder`` takes the rounds' pairs into D in a fixed order and ends the
+fuzz: D full, a time budget (``fuzz.seconds``) over, or a stall. Everything
+draws from one generator seeded by ``seed``, so the same seed gives the same
+pool.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -32,10 +43,13 @@ import numpy as np
 
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains.base import SEED_BOUND, SUCCESS, Domain, StateRecord
-from pifuzz_rllib.core.errors import NotRelaxable, PifuzzError
+from pifuzz_rllib.core.errors import Incomplete, NotRelaxable, PifuzzError
 from pifuzz_rllib.core.multiset import canonical, state_key
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, run_seed
 from pifuzz_rllib.core.policies import BatchPolicy, Policy
+
+ROUND = 100  # candidates a search tries between two looks at D (a worker's unit of work)
+NOTICE_S = 60.0  # seconds without a new pair before the fuzz says why
 
 
 def novelty(obs: np.ndarray, pool_obs: np.ndarray) -> float:
@@ -109,7 +123,7 @@ class PairFilter:
             raise PifuzzError("fuzz.solvable_by and the reference policy go together")
         self.domain, self.settings, self.checker = domain, settings, None
         if reference is not None:
-            lockstep = OracleSettings(runs=1, batch=max(2, settings.solvable_runs))
+            lockstep = OracleSettings(runs=1, batch=2)
             name = f"solvable_by policy {settings.solvable_by}"
             self.checker = LockstepRunner(domain, reference, lockstep, name=name)
 
@@ -120,12 +134,13 @@ class PairFilter:
             return True
         if self.checker is not None:
             base = state_seed(self.domain, state)
-            seeds = [run_seed(base, 0, i) for i in range(self.settings.solvable_runs)]
-            _, outcomes, steps = self.checker.episodes([(state, s) for s in seeds])
-            n.solvable_env_steps += steps
-            if SUCCESS not in outcomes:
-                n.not_solvable += 1
-                return True
+            for i in range(self.settings.solvable_runs):  # run by run: the first success settles it
+                _, outcomes, steps = self.checker.episodes([(state, run_seed(base, 0, i))])
+                n.solvable_env_steps += steps
+                if outcomes[0] == SUCCESS:
+                    return False
+            n.not_solvable += 1
+            return True
         return False
 
 
@@ -156,6 +171,215 @@ def filter_pool(pool: Pool, settings: FuzzConfig, reference: BatchPolicy | None 
     )
 
 
+class FuzzStalled(Incomplete):
+    """The fuzz ended without its pairs: ``fuzz.stall_iterations`` candidates in a row gave no new pair.
+    ``partial``: the pool of the pairs found before."""
+
+    def __init__(self, message: str, partial: Pool):
+        super().__init__(message)
+        self.partial = partial
+
+
+@dataclasses.dataclass(frozen=True)
+class Found:
+    """A pair the search found: the number of its candidate in the search (from 1), (s', s), and s's observation."""
+
+    candidate: int
+    s_relaxed: StateRecord
+    s: StateRecord
+    obs: np.ndarray
+
+
+class Search:
+    """π-fuzz's search, resumable: ``run(n)`` tries n more candidates and returns the pairs they gave.
+
+    ``policy``: ``obs -> action``, the policy of the p_policy mutations. ``reference``: the ``fuzz.solvable_by``
+    policy as a batched ``obs batch -> actions``, required when that is set. With ``fuzz.search: solvable`` the
+    seeds are the states that passed the pair filters (and the first reset state), and the reference policy
+    makes the p_policy moves when no ``policy`` is given.
+    """
+
+    def __init__(
+        self,
+        domain: Domain,
+        settings: FuzzConfig,
+        seed: int,
+        policy: Policy | None = None,
+        reference: BatchPolicy | None = None,
+    ):
+        self.domain, self.settings = domain, settings
+        self.rng = np.random.default_rng(seed)
+        self.env = domain.make_env()
+        self.keep = PairFilter(domain, settings, reference)
+        obs, _ = self.env.reset(seed=int(self.rng.integers(SEED_BOUND)))
+        # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
+        self.actions = copy.deepcopy(self.env.action_space)
+        self.actions.seed(int(self.rng.integers(SEED_BOUND)))
+        self.novel = _SeedPool(domain.snapshot(self.env), np.asarray(obs, dtype=np.float64))  # CT's pool
+        self.solvable = settings.search == "solvable"
+        # The states mutated: π-fuzz's every novel state (the same list), or those that became pairs.
+        self.seeds = [self.novel.states[0]] if self.solvable else self.novel.states
+        if self.solvable and policy is None:
+            policy = functools.partial(_one, reference)
+        self.policy = policy
+        self.counters = FuzzCounters()
+
+    def run(self, candidates: int, pairs: int | None = None) -> list[Found]:
+        """Try ``candidates`` more candidates, or fewer if ``pairs`` pairs are found first; the pairs found."""
+        settings, domain, env, rng, n = self.settings, self.domain, self.env, self.rng, self.counters
+        found: list[Found] = []
+        for _ in range(candidates):
+            if pairs is not None and len(found) >= pairs:
+                break
+            n.iterations += 1
+            if rng.random() < settings.p_seed:
+                obs = domain.restore(env, self.seeds[int(rng.integers(len(self.seeds)))])
+            else:
+                obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
+            ended = False
+            for _ in range(int(rng.integers(1, settings.fmb))):
+                use_policy = self.policy is not None and rng.random() < settings.p_policy
+                action = self.policy(obs) if use_policy else self.actions.sample()
+                obs, _, term, trunc, _ = env.step(action)
+                n.env_steps += 1
+                if term or trunc:
+                    ended = True
+                    break
+            if ended:
+                n.ended += 1
+                continue
+            obs = np.asarray(obs, dtype=np.float64)
+            if novelty(obs, self.novel.obs) <= settings.ct:
+                n.not_novel += 1
+                continue
+            state = domain.snapshot(env)
+            try:
+                relaxed = domain.relax(state, rng)
+            except NotRelaxable:
+                n.not_relaxable += 1
+                continue
+            self.novel.add(state, obs)  # the filters choose the pairs; CT's pool stays π-fuzz's
+            if self.keep.drop(env, state, n):
+                continue
+            if self.solvable:
+                self.seeds.append(state)
+            found.append(Found(n.iterations, relaxed, state, obs))
+        return found
+
+
+def _one(policy: BatchPolicy, obs) -> Any:
+    """A batched policy's action on one observation."""
+    return policy(np.asarray(obs)[None])[0]
+
+
+class PoolBuilder:
+    """Takes the pairs of the search's rounds into D, in the order given, and says when the fuzz ends: D has
+    ``fuzz.pairs`` pairs; ``fuzz.seconds`` have passed (D holds the pairs so far); or ``fuzz.stall_iterations``
+    candidates in a row, counted round by round, gave no pair (``stalled``). Rounds after the end are not taken,
+    so where the fuzz ends depends on the rounds alone, not on when they came (a time budget aside).
+
+    ``progress(n)`` is told the pairs taken; ``notice(line)`` once when no pair has come for ``NOTICE_S`` s
+    (again after the next pair); ``meta()`` gives the pool's ``fuzz`` metadata.
+    """
+
+    def __init__(
+        self,
+        domain: Domain,
+        settings: FuzzConfig,
+        meta: Callable[[], dict],
+        progress: Callable[[int], Any] | None = None,
+        notice: Callable[[str], Any] | None = None,
+    ):
+        self.domain, self.settings, self.meta, self.progress, self.notice = domain, settings, meta, progress, notice
+        self.s_relaxed: list[StateRecord] = []
+        self.s: list[StateRecord] = []
+        self.obs: list[np.ndarray] = []
+        self.since = 0  # candidates taken since the last pair
+        self.stalled = False
+        self.start = self.last_pair_at = time.monotonic()
+        self.noticed = False
+
+    def __len__(self) -> int:
+        return len(self.s)
+
+    @property
+    def full(self) -> bool:
+        return len(self.s) >= self.settings.pairs
+
+    @property
+    def over_budget(self) -> bool:
+        seconds = self.settings.seconds
+        return seconds is not None and time.monotonic() - self.start >= seconds
+
+    def add(self, found: list[Found], start: int, end: int) -> None:
+        """Take a round: the pairs ``found`` by the candidates ``start + 1`` to ``end`` of one search."""
+        if self.full or self.stalled:
+            return
+        for f in found[: self.settings.pairs - len(self.s)]:
+            self.s_relaxed.append(f.s_relaxed)
+            self.s.append(f.s)
+            self.obs.append(f.obs)
+        if found:
+            self.since, self.last_pair_at, self.noticed = end - found[-1].candidate, time.monotonic(), False
+            if self.progress is not None:
+                self.progress(len(self.s))
+        else:
+            self.since += end - start
+        self.stalled = not self.full and self.since >= self.settings.stall_iterations
+
+    def done(self) -> bool:
+        """Whether the fuzz has ended: D is full, or over its time budget. Raises ``FuzzStalled`` if it stalled;
+        tells ``notice`` if no pair has come for a while."""
+        if self.stalled:
+            raise FuzzStalled(
+                f"fuzzer found {len(self)} of {self.settings.pairs} pairs, then none in {self.since} candidates "
+                f"(CT={self.settings.ct} may be too high for {self.domain.name!r}; lower fuzz.ct)",
+                self.pool(),
+            )
+        if self.full or self.over_budget:
+            return True
+        quiet = time.monotonic() - self.last_pair_at
+        if self.notice is not None and not self.noticed and quiet >= NOTICE_S:
+            self.noticed = True
+            self.notice(self.stall_line(quiet))
+        return False
+
+    def stall_line(self, quiet: float) -> str:
+        """What the fuzz tells when no pair has come for ``quiet`` seconds: why its candidates were dropped."""
+        c, st = self.meta()["counters"], self.settings
+        tried = max(1, c["iterations"])
+        why = {
+            "not novel": c["not_novel"],
+            "ended during the mutation": c["ended"],
+            "not relaxable": c["not_relaxable"],
+            "refused by the guard": c["guarded"],
+            "not solvable": c["not_solvable"],
+        }
+        shares = ", ".join(f"{n / tried:.0%} {w}" for w, n in sorted(why.items(), key=lambda x: -x[1]) if n)
+        top = max(why, key=why.get)
+        hint = {
+            "not novel": f"CT={st.ct} may be too large for {self.domain.name} (lower fuzz.ct)",
+            "ended during the mutation": f"mutations of up to FMB-1={st.fmb - 1} actions end the episode "
+            f"(lower fuzz.fmb; CT={st.ct})",
+            "not solvable": f"few novel states are solvable (fuzz.search: solvable; CT={st.ct})",
+        }.get(top, f"CT={st.ct}")
+        return (
+            f"no new pair in the last {self.since} candidates ({quiet:.0f} s; {len(self)} of {st.pairs} pairs "
+            f"so far; all candidates: {shares}): {hint}; --seconds ends the fuzz with the pairs found"
+        )
+
+    def pool(self) -> Pool:
+        """D as taken so far, with the ``fuzz`` metadata and how the fuzz ended."""
+        ended = "pairs" if self.full else "stall" if self.stalled else "seconds"
+        return Pool(
+            domain=self.domain,
+            s_relaxed=list(self.s_relaxed),
+            s=list(self.s),
+            obs=np.array(self.obs, dtype=np.float32) if self.obs else np.zeros((0, 1), dtype=np.float32),
+            fuzz={**self.meta(), "ended_by": ended},
+        )
+
+
 def fuzz(
     domain: Domain,
     settings: FuzzConfig,
@@ -163,74 +387,24 @@ def fuzz(
     policy: Policy | None = None,
     progress: Callable[[int], Any] | None = None,
     reference: BatchPolicy | None = None,
+    notice: Callable[[str], Any] | None = None,
 ) -> Pool:
-    """Run π-fuzz until ``settings.pairs`` pairs are found; ``progress(n)`` is told each new pair.
+    """Run π-fuzz until ``settings.pairs`` pairs are found, or ``settings.seconds`` have passed; raises
+    ``FuzzStalled`` if ``settings.stall_iterations`` candidates in a row gave no pair.
 
     ``policy``: ``obs -> action``, the policy of the p_policy mutations. ``reference``: the
     ``fuzz.solvable_by`` policy as a batched ``obs batch -> actions``, required when that is set.
+    ``progress(n)`` is told each new pair, ``notice(line)`` that pairs have stopped coming (``PoolBuilder``).
     """
-    rng = np.random.default_rng(seed)
-    env = domain.make_env()
-    keep = PairFilter(domain, settings, reference)
-    obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
-    # A private copy: some envs (highway-env) build a new, unseeded action space at every reset.
-    actions = copy.deepcopy(env.action_space)
-    actions.seed(int(rng.integers(SEED_BOUND)))
-    seeds = _SeedPool(domain.snapshot(env), np.asarray(obs, dtype=np.float64))
-    s, s_relaxed, found_obs = [], [], []
-    n = FuzzCounters()
-    last_found = 0  # iteration of the last new pair
-    while len(s) < settings.pairs:
-        if n.iterations - last_found >= settings.stall_iterations:
-            raise PifuzzError(
-                f"fuzzer found {len(s)} of {settings.pairs} pairs, then none in {settings.stall_iterations} "
-                f"iterations (CT={settings.ct} may be too high for {domain.name!r}; lower fuzz.ct)"
-            )
-        n.iterations += 1
-        if rng.random() < settings.p_seed:
-            obs = domain.restore(env, seeds.states[int(rng.integers(seeds.size))])
-        else:
-            obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
-        ended = False
-        for _ in range(int(rng.integers(1, settings.fmb))):
-            use_policy = policy is not None and rng.random() < settings.p_policy
-            action = policy(obs) if use_policy else actions.sample()
-            obs, _, term, trunc, _ = env.step(action)
-            n.env_steps += 1
-            if term or trunc:
-                ended = True
-                break
-        if ended:
-            n.ended += 1
-            continue
-        obs = np.asarray(obs, dtype=np.float64)
-        if novelty(obs, seeds.obs) <= settings.ct:
-            n.not_novel += 1
-            continue
-        state = domain.snapshot(env)
-        try:
-            relaxed = domain.relax(state, rng)
-        except NotRelaxable:
-            n.not_relaxable += 1
-            continue
-        seeds.add(state, obs)  # the filters choose the pairs; exploration stays π-fuzz's
-        if keep.drop(env, state, n):
-            continue
-        last_found = n.iterations
-        s.append(state)
-        s_relaxed.append(relaxed)
-        found_obs.append(obs)
-        if progress is not None:
-            progress(len(s))
-    return Pool(
-        domain=domain,
-        s_relaxed=s_relaxed,
-        s=s,
-        obs=np.array(found_obs, dtype=np.float32),
-        fuzz={
-            "settings": settings.model_dump(),
-            "seed": seed,
-            "policy": policy is not None,
-            "counters": dataclasses.asdict(n),
-        },
-    )
+    search = Search(domain, settings, seed, policy, reference)
+
+    def meta() -> dict:
+        c = dataclasses.asdict(search.counters)
+        return {"settings": settings.model_dump(), "seed": seed, "policy": policy is not None, "counters": c}
+
+    build = PoolBuilder(domain, settings, meta, progress, notice)
+    while not build.done():
+        start = search.counters.iterations
+        found = search.run(ROUND, settings.pairs - len(build))
+        build.add(found, start, search.counters.iterations)
+    return build.pool()
