@@ -139,6 +139,38 @@ def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_sessi
     two.shutdown()
 
 
+def test_a_sampled_policy_gives_the_same_verdicts_on_any_workers_and_in_any_order(ray_session):
+    """Sampled actions (``oracle.greedy: false``) come from each episode's own stream, seeded by its (pair, side,
+    run): 1, 2 or 3 workers, dealing heaviest first, and one runner taking the pairs in reverse all agree."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    from pifuzz_rllib.core.oracle import LockstepRunner
+    from pifuzz_rllib.rllib.policy import resolve, snapshot_template
+
+    pool, env = line_pool(), toy.LineWorld()
+    config = PPOConfig().rl_module(model_config={"fcnet_hiddens": [8]})
+    snapshot = snapshot_template(config, env.observation_space, env.action_space)
+    sampled = dataclasses.replace(SETTINGS, greedy=False, early_exit=False)
+    found = []
+    for k in (1, 2, 3):
+        oracle = Oracle(pool, workers=k, num_cpus=0.25)
+        try:
+            found += [verdicts(oracle.test(snapshot, sampled)) for _ in range(2)]  # the second deals by cost
+        finally:
+            oracle.shutdown()
+
+    def alone(greedy: bool, order) -> list:
+        policy = resolve(snapshot, env.observation_space, env.action_space, greedy, seed=1)
+        runner = LockstepRunner(pool.domain, policy, dataclasses.replace(sampled, greedy=greedy))
+        results = runner.test((i, pool.s_relaxed[i], pool.s[i]) for i in order)
+        return [
+            (r.pair_id, r.bug, r.returns, r.returns_relaxed, r.seeds) for r in sorted(results, key=lambda r: r.pair_id)
+        ]
+
+    assert all(v == found[0] for v in found) and alone(False, reversed(range(len(pool)))) == found[0]
+    assert alone(True, range(len(pool))) != found[0]  # the actions are sampled
+
+
 def rollout(domain, policy, state, seed: int) -> tuple[float, str]:
     """Return and outcome of one episode of ``policy`` from ``state``, one observation at a time."""
     env, done = domain.make_env(), False

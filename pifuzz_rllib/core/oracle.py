@@ -29,7 +29,10 @@ so verdicts do not depend on early exit, the number of workers or the order
 of pairs. A matmul's float result for one row can depend on the number of
 rows, so a policy may set ``min_batch``: smaller batches are padded with
 zeros up to it (RLModule policies probe the smallest batch size from which
-their rows are exact, or ask for the full ``batch``).
+their rows are exact, or ask for the full ``batch``). A sampled policy
+(``oracle.greedy: false``) draws each episode's actions from that episode's
+own stream, seeded by its (pair, side, run) (``action_seed``), so sampled
+verdicts do not depend on the dealing either.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.policies import BatchPolicy
 
 VERDICTS = ("return", "return_solved", "outcome")
+ACTIONS = 0x5A4D  # keeps the action seeds apart from every env seed
 
 
 def witnesses(
@@ -83,6 +87,13 @@ def is_bug(
 def run_seed(seed: int, pair_id: int, run: int) -> int:
     """The env seed of run ``run`` of pair ``pair_id``, shared by s and s' (common random numbers)."""
     return int(np.random.SeedSequence([seed, pair_id, run]).generate_state(1)[0])
+
+
+def action_seed(env_seed: int, side: int) -> int:
+    """The seed of a sampled policy's actions in one episode: its env seed (for a pair's run, from (seed, pair,
+    run)) and its side (0: from s, or from a reset; 1: from s'). Each episode samples from its own stream, so its
+    actions do not depend on the episodes beside it, their order or the worker that runs them."""
+    return int(np.random.SeedSequence([env_seed, side, ACTIONS]).generate_state(1)[0])
 
 
 def reset_seeds(seed: int, episodes: int) -> list[int]:
@@ -155,6 +166,7 @@ class _Episode:
     scale: float = 1.0  # γ^t
     steps: int = 0
     outcome: str = ""
+    rng: np.random.Generator | None = None  # a sampled policy's stream for this episode (action_seed)
 
 
 class _PairScheduler:
@@ -179,8 +191,8 @@ class _PairScheduler:
         self.order: list[int] = []  # pair ids in the order they were read
         self.done: dict[int, PairResult] = {}
 
-    def next_run(self) -> list[tuple[StateRecord, int, object]] | None:
-        """The two episodes (start state, seed, tag) of the next run, or None."""
+    def next_run(self) -> list[tuple[StateRecord, int, int, object]] | None:
+        """The two episodes (start state, env seed, action seed, tag) of the next run, or None."""
         if not self.todo:
             if self.hold is not None and len(self.order) - len(self.done) >= self.hold:
                 return None  # every unsettled pair has its run in flight: the next pair waits for one to settle
@@ -192,7 +204,10 @@ class _PairScheduler:
         pair, run = self.todo.popleft()
         seed = run_seed(self.st.seed, pair.pair_id, run)
         pair.seeds.append(seed)
-        return [(pair.s, seed, (pair, False)), (pair.s_relaxed, seed, (pair, True))]
+        return [
+            (pair.s, seed, action_seed(seed, 0), (pair, False)),
+            (pair.s_relaxed, seed, action_seed(seed, 1), (pair, True)),
+        ]
 
     def finished(self, tag: tuple[_Pair, bool], ep: _Episode) -> None:
         pair, relaxed = tag
@@ -239,11 +254,11 @@ class _StartScheduler:
         self.done: dict[int, tuple[float, str]] = {}
         self.env_steps = 0
 
-    def next_run(self) -> list[tuple[StateRecord | None, int, object]] | None:
+    def next_run(self) -> list[tuple[StateRecord | None, int, int, object]] | None:
         if not self.todo:
             return None
         i, (state, seed) = self.todo.popleft()
-        return [(state, seed, i)]
+        return [(state, seed, action_seed(seed, 0), i)]
 
     def finished(self, tag: int, ep: _Episode) -> None:
         self.done[tag] = (ep.ret, ep.outcome)
@@ -368,6 +383,7 @@ class LockstepRunner:
     def _run(self, scheduler) -> None:
         """Step every live episode in lockstep until the scheduler has no more."""
         st = self.settings
+        sampled = getattr(self.policy, "sampled", False)
         live: dict[int, _Episode] = {}  # slot -> episode
         free = list(range(st.batch))[::-1]
 
@@ -376,7 +392,7 @@ class LockstepRunner:
                 run = scheduler.next_run()
                 if run is None:
                     return
-                for state, seed, tag in run:
+                for state, seed, actions_seed, tag in run:
                     slot = free.pop()
                     env = self._env(slot)
                     if state is None:
@@ -385,12 +401,13 @@ class LockstepRunner:
                         obs = self.domain.restore(env, state, seed=seed)
                         self.work.restores += 1
                         self.work.replay_steps += self.domain.replay_steps(state)
-                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
+                    rng = np.random.default_rng(actions_seed) if sampled else None
+                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32), rng=rng)
 
         refill()
         while live:
             slots = list(live)
-            actions = self._act(np.stack([live[k].obs for k in slots]))
+            actions = self._act(np.stack([live[k].obs for k in slots]), [live[k].rng for k in slots])
             for k, action in zip(slots, actions):
                 ep = live[k]
                 obs, r, term, trunc, info = self._envs[k].step(action)
@@ -407,7 +424,8 @@ class LockstepRunner:
                     ep.obs = np.asarray(obs, dtype=np.float32)
             refill()
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:
+    def _act(self, obs: np.ndarray, rngs: list[np.random.Generator | None]) -> np.ndarray:
+        """The policy's actions on ``obs``; a sampled policy (``policy.sampled``) draws row i with ``rngs[i]``."""
         n = len(obs)
         self.work.policy_calls += 1
         self.work.policy_rows += n
@@ -415,7 +433,10 @@ class LockstepRunner:
         if n < pad_to:  # a matmul's result for a row can depend on the batch's shape: see min_batch
             obs = np.concatenate([obs, np.zeros((pad_to - n, *obs.shape[1:]), obs.dtype)])
         try:
-            actions = self.policy(obs)
+            if getattr(self.policy, "sampled", False):
+                actions = self.policy(obs, rngs=rngs + [np.random.default_rng(0)] * (len(obs) - n))  # pads: any
+            else:
+                actions = self.policy(obs)
         except PifuzzError:
             raise
         except Exception as e:

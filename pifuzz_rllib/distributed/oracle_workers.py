@@ -583,10 +583,7 @@ class Oracle:
             raise PifuzzError(self.no_workers_left())
         starts = list(enumerate(reset_seeds(settings.seed, reset_episodes)))
         test, self._tests = self._tests, self._tests + 1
-        # Sampled actions come from each worker's own stream, so their verdicts depend on the order a worker meets
-        # the pairs in: a stochastic policy is dealt in pool order, as every test of it was before.
-        order = heaviest_first(self.pair_ids, self.costs) if settings.greedy else self.pair_ids
-        dealt = chunks(order, k)
+        dealt = chunks(heaviest_first(self.pair_ids, self.costs), k)
         ray.get(self._dealer.deal.remote(test, dealt))  # dealt before a worker asks
         shards = [_Shard(i, w, starts[i::k]) for i, w in enumerate(self.workers)]
         # D travels as a ref inside a list: a worker fetches it once, a new worker again. A worker holds about a

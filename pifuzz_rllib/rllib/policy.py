@@ -36,6 +36,7 @@ call ``torch.set_num_threads(1)`` in each worker.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,7 @@ from ray.rllib.core import (
     DEFAULT_MODULE_ID,
 )
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.distribution.torch.torch_distribution import TorchCategorical, TorchDiagGaussian
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 from ray.rllib.env import INPUT_ENV_SINGLE_SPACES
 from ray.rllib.utils.filter import MeanStdFilter, RunningStat, _deserialize_ndarray, _serialize_ndarray
@@ -305,23 +307,35 @@ def snapshot_template(algo_config, observation_space: gym.Space, action_space: g
     return _snapshot_of(_built(spec), _obs_filter_of(pipeline, "the run's env-to-module connectors"))
 
 
-class _SeededSampler:
-    """Samples torch distributions from a private seeded stream, leaving torch's global RNG as it was."""
+def sample_rows(dist_cls: type, inputs: np.ndarray, rngs: list[np.random.Generator]) -> np.ndarray:
+    """One action per row of ``inputs`` (the module's action-distribution inputs), drawn from RLlib's exploration
+    distribution ``dist_cls`` with that row's generator in ``rngs``: each row alone, in Python floats, so a row's
+    action depends on its inputs and its generator only, never on the other rows of the batch.
 
-    def __init__(self, seed: int | None):
-        generator = torch.Generator()
-        if seed is None:
-            generator.seed()
-        else:
-            generator.manual_seed(seed)
-        self._rng_state = generator.get_state()
-
-    def sample(self, dist) -> torch.Tensor:
-        with torch.random.fork_rng(devices=[]):
-            torch.set_rng_state(self._rng_state)
-            actions = dist.sample()
-            self._rng_state = torch.get_rng_state()
-        return actions
+    Categorical: the inverse CDF of softmax(logits) at a uniform draw; diagonal Gaussian: mean + std · a normal draw.
+    """
+    rows = np.asarray(inputs, dtype=np.float64)
+    if issubclass(dist_cls, TorchCategorical):
+        out = np.empty(len(rows), dtype=np.int64)
+        for i, (logits, rng) in enumerate(zip(rows.tolist(), rngs)):
+            top = max(logits)
+            weights = [math.exp(x - top) for x in logits]
+            u, cdf = rng.random() * math.fsum(weights), 0.0
+            out[i] = len(weights) - 1
+            for a, w in enumerate(weights):
+                cdf += w
+                if u < cdf:
+                    out[i] = a
+                    break
+        return out
+    if issubclass(dist_cls, TorchDiagGaussian):
+        half = rows.shape[1] // 2
+        noise = [rng.standard_normal(half).tolist() for rng in rngs]
+        return np.array(
+            [[m + math.exp(s) * z for m, s, z in zip(r[:half], r[half:], n)] for r, n in zip(rows.tolist(), noise)],
+            dtype=np.float32,
+        )
+    raise PifuzzError(f"sampled actions from a {dist_cls.__name__} distribution are not supported")
 
 
 def _built(spec: RLModuleSpec) -> RLModule:
@@ -345,8 +359,9 @@ def build_policy(
 
     The module is built inference-only, on CPU. PPO: greedy takes the mode of
     the module's inference action distribution (argmax of the logits, or the
-    Gaussian mean); ``greedy=False`` samples its exploration distribution from
-    a stream seeded by ``seed``. DQN: the module's argmax-Q actions, whatever
+    Gaussian mean); ``greedy=False`` samples its exploration distribution,
+    each row with its generator in ``rngs`` (the oracle's: one per episode), or
+    all rows from one stream seeded by ``seed`` (``sample_rows``). DQN: the module's argmax-Q actions, whatever
     ``greedy`` is (epsilon-greedy exploration is part of the training, not of
     the DQN policy). Box actions are unsquashed (and clipped) to the bounds of
     ``action_space``, as RLlib does before stepping the env; Discrete actions
@@ -355,7 +370,9 @@ def build_policy(
     if not isinstance(action_space, (gym.spaces.Discrete, gym.spaces.Box)):
         raise PifuzzError(f"action space {action_space}: only Discrete and Box are supported")
     module = _build_module(snapshot)
-    sampler = None if greedy else _SeededSampler(seed)
+    sampled = not greedy and snapshot.algorithm != "DQN"
+    own = np.random.default_rng(seed)  # the rows' stream when the caller gives no generators
+    dist_cls = module.get_exploration_action_dist_cls() if sampled else None
     obs_filter = None if snapshot.obs_filter is None else _mean_std_filter(snapshot.obs_filter)
 
     def module_actions(obs: torch.Tensor) -> torch.Tensor:
@@ -365,23 +382,26 @@ def build_policy(
         if snapshot.algorithm == "DQN":
             return out[Columns.ACTIONS]
         inputs = out[Columns.ACTION_DIST_INPUTS]
-        if sampler is None:  # the mode of RLlib's inference distribution, without building it
-            if isinstance(action_space, gym.spaces.Discrete):
-                return inputs.argmax(dim=-1)  # TorchCategorical.to_deterministic()
-            return inputs[:, : inputs.shape[-1] // 2]  # TorchDiagGaussian.to_deterministic(): the mean
-        return sampler.sample(module.get_exploration_action_dist_cls().from_logits(inputs))
+        if sampled:
+            return inputs
+        if isinstance(action_space, gym.spaces.Discrete):  # the mode of RLlib's inference distribution
+            return inputs.argmax(dim=-1)  # TorchCategorical.to_deterministic()
+        return inputs[:, : inputs.shape[-1] // 2]  # TorchDiagGaussian.to_deterministic(): the mean
 
-    def policy(obs_batch: np.ndarray) -> np.ndarray:
+    def policy(obs_batch: np.ndarray, rngs: list[np.random.Generator] | None = None) -> np.ndarray:
         obs = np.asarray(obs_batch, dtype=np.float32)
         if obs_filter is not None:  # frozen: the oracle does not update the training stats
             obs = obs_filter(obs, update=False)
         with torch.no_grad():
             actions = module_actions(torch.from_numpy(obs)).numpy()
+        if sampled:
+            actions = sample_rows(dist_cls, actions, [own] * len(obs) if rngs is None else rngs)
         if isinstance(action_space, gym.spaces.Discrete):
             return actions.astype(np.int64)
         return np.asarray(unsquash_action(actions, action_space), dtype=np.float32)
 
     policy.min_batch = _row_exact_from(module_actions, snapshot.spec.observation_space)
+    policy.sampled = sampled  # it takes one generator per row (``rngs``): see oracle.action_seed
     return policy
 
 
