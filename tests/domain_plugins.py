@@ -6,6 +6,10 @@ does nothing. The observation is x alone; the relaxation lowers the goal, an att
 
 - ``DropsLastAction``: its restore replays every action but the last (an inexact restore).
 - ``HarderRelax``: its "relaxation" raises the goal out of reach (a relaxation that makes the task harder).
+
+``MountainCarHigherGoal``: Gymnasium's MountainCar-v0 as a new user would first write it, with a "relaxation"
+that raises the goal from 0.5 to 0.55. ``pump`` (push the way the car moves) still reaches it from s and s' in
+time, so the outcome is success from both; but from s' it takes longer, so the return is lower in every run.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import pyarrow as pa
+from gymnasium.envs.classic_control.mountain_car import MountainCarEnv
 
 from pifuzz_rllib.core.domains.base import SUCCESS, TIMEOUT
 from pifuzz_rllib.core.domains.replay import ReplayDomain, replay_state_type
@@ -75,3 +80,26 @@ def right(obs: np.ndarray) -> np.ndarray:
 
 
 right.batched = True
+
+
+@dataclasses.dataclass(frozen=True)
+class MountainCarHigherGoal(ReplayDomain):
+    name: ClassVar[str] = "mountain-car-higher-goal"
+    state_type: ClassVar[pa.StructType] = replay_state_type(pa.int64(), goal_position=pa.float64())
+
+    def make_base_env(self) -> gym.Env:
+        return gym.wrappers.TimeLimit(MountainCarEnv(), max_episode_steps=200)  # MountainCar-v0's limit
+
+    def outcome(self, env, reward, terminated, truncated, info) -> str:
+        return SUCCESS if terminated else TIMEOUT
+
+    def relax(self, state: dict, rng: np.random.Generator) -> dict:
+        return {**state, "override_at": len(state["actions"]), "goal_position": float(state["goal_position"]) + 0.05}
+
+
+def pump(obs: np.ndarray) -> np.ndarray:
+    """MountainCar's energy pump: push the way the car moves (reaches the goal in about 120 steps from a reset)."""
+    return np.where(np.asarray(obs)[:, 1] >= 0, 2, 0).astype(np.int64)
+
+
+pump.batched = True

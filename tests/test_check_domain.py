@@ -6,7 +6,7 @@ from pathlib import Path
 
 import domain_plugins
 import pytest
-from domain_plugins import Corridor, DropsLastAction, HarderRelax, right
+from domain_plugins import Corridor, DropsLastAction, HarderRelax, MountainCarHigherGoal, pump, right
 
 from pifuzz_rllib.cli import main
 from pifuzz_rllib.core import domains
@@ -47,6 +47,25 @@ def test_a_relaxation_that_makes_the_task_harder_fails_the_relax_check():
     assert not v["relax"] and v["restore"] and v["records"]
     relax = next(c for c in checks if c.name == "relax")
     assert "success from s, timeout from s'" in relax.detail
+
+
+def test_a_relaxation_that_lowers_the_return_of_solved_runs_fails_the_relax_check():
+    # MountainCar with its goal raised: success from s and from s' in every run, the return lower from s' in each
+    checks = check_domain(MountainCarHigherGoal(), states=12, policy=pump, policy_name="pump")
+    v = verdicts(checks)
+    assert not v["relax"] and v["restore"] and v["records"] and v["outcomes"]
+    relax = next(c for c in checks if c.name == "relax")
+    assert "ends no worse than from s in 12 of 12 runs" in relax.detail
+    assert "of the 12 runs solved from s, the return from s' is at least as high in 0" in relax.detail
+
+
+def test_lunar_lander_passes_with_its_reference_heuristic_whose_landings_from_s_prime_score_higher():
+    from pifuzz_rllib.core.policies import batched
+    from pifuzz_rllib.examples.heuristics import lunar_lander
+
+    checks = check_domain(domains.get("lunar-lander"), states=4, depth=20, policy=batched(lunar_lander))
+    relax = next(c for c in checks if c.name == "relax")
+    assert relax.passed and "of the 4 runs solved from s, the return from s' is at least as high in 4" in relax.detail
 
 
 def test_a_relaxation_that_changes_its_input_fails_the_relax_check():

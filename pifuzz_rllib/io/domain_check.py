@@ -10,7 +10,10 @@ does), each check gives one line, passed or failed with the first counter-exampl
 - ``records``: records (s and s') are plain data: they round-trip through the pool's Parquet file unchanged,
   and a state read back continues as the one written;
 - ``relax``: ``relax`` leaves its input unchanged, and from s' the reference policy (a random one if none is
-  given) ends no worse than from s (failure < timeout < success, same run seed) in most runs (the share);
+  given) ends no worse than from s (failure < timeout < success, same run seed) in most runs (the share); and,
+  of the runs it solves from s, the return from s' is at least as high in most, as the oracle judges a pair by
+  its returns (a run that fails from s says nothing of the relaxation: a lower return after a crash is not a
+  harder task);
 - ``outcomes``: every episode of those runs ends with success, failure or timeout (the counts);
 - ``determinism``: the fuzzer with the same seed gives the same pool.
 """
@@ -261,14 +264,25 @@ def check_relax_and_outcomes(
     better = sum(RANK[b] > RANK[a] for (_, a), (_, b) in runs)
     higher = sum(rb >= ra for (ra, _), (rb, _) in runs)
     share = sum(no_worse) / len(no_worse)
+    solved = [i for i, ((_, a), _) in enumerate(runs) if a == SUCCESS]  # the runs whose returns the check judges
+    as_high = [runs[i][1][0] >= runs[i][0][0] for i in solved]
+    returns_ok = not solved or sum(as_high) / len(solved) > 0.5
     detail = (
         f"{pure}; from s' {name} ends no worse than from s in {sum(no_worse)} of {len(no_worse)} runs ({share:.0%}; "
-        f"better in {better}; return at least as high in {higher})"
+        f"better in {better}; return at least as high in {higher}); of the {len(solved)} runs solved from s, "
+        f"the return from s' is at least as high in {sum(as_high)}"
     )
     if share <= 0.5:
         i = no_worse.index(False)
         detail += f"; e.g. state at {pairs[i][0].how}: {runs[i][0][1]} from s, {runs[i][1][1]} from s'"
-    return Check("relax", share > 0.5, detail), outcome
+    elif not returns_ok:
+        i = solved[as_high.index(False)]
+        (r, _), (r_relaxed, o_relaxed) = runs[i]
+        detail += (
+            f"; e.g. state at {pairs[i][0].how}: return {r:.2f} from s (success), {r_relaxed:.2f} from s' "
+            f"({o_relaxed}): s' is harder, and the oracle would call such a pair a bug"
+        )
+    return Check("relax", share > 0.5 and returns_ok, detail), outcome
 
 
 def check_determinism(domain: Domain, k: int, depth: int, seed: int) -> Check:
