@@ -166,3 +166,26 @@ def test_domain_names_a_plugin_for_commands_without_a_config(plugin_pool, capsys
     assert f"pass --domain {spec}" in capsys.readouterr().err and "marked" not in sys.modules
     assert main([*command, "--domain", spec]) == 0
     assert "kept 3 of 3 pairs" in capsys.readouterr().out
+
+
+def test_pifuzz_fuzz_takes_a_plugin_domain_without_a_config(no_plugins, capsys, tmp_path):
+    out, spec = tmp_path / "pool.parquet", f"{PLUGINS}:Corridor"
+    assert main(["fuzz", "--domain", spec, "--pairs", "4", "--out", str(out), "--quiet"]) == 2
+    assert f"--domain {spec}: no config gives --ct, --fmb: pass them" in capsys.readouterr().err
+    assert (
+        main(["fuzz", "--domain", spec, "--pairs", "4", "--ct", "0", "--fmb", "3", "--out", str(out), "--quiet"]) == 0
+    )
+    pool = read_pool(out, expect=Corridor())
+    assert len(pool) == 4 and pool.fuzz["settings"]["ct"] == 0 and pool.fuzz["settings"]["fmb"] == 3
+
+
+def test_pifuzz_test_tests_a_plugins_pool_named_by_domain_without_a_config(ray_session, no_plugins, capsys, tmp_path):
+    pool, spec = tmp_path / "pool.parquet", f"{PLUGINS}:Corridor"
+    assert (
+        main(["fuzz", "--domain", spec, "--pairs", "4", "--ct", "0", "--fmb", "3", "--out", str(pool), "--quiet"]) == 0
+    )
+    capsys.readouterr()
+    command = ["test", "--pool", str(pool), "--policy", "domain_plugins:right", "--runs", "2", "--workers", "1"]
+    command += ["--domain", spec, "--out", str(tmp_path / "results.parquet"), "--quiet"]
+    assert main(command) == 0
+    assert capsys.readouterr().out.startswith("4 pairs, 0 bugs (return verdict), ")

@@ -13,10 +13,10 @@ import pyarrow.parquet as pq
 import pytest
 import toy
 
-from pifuzz_rllib.core import domains
+from pifuzz_rllib.core import domains, fuzzer
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains import lunar_lander as lunar
-from pifuzz_rllib.core.fuzzer import filter_pool, fuzz, novelty
+from pifuzz_rllib.core.fuzzer import FuzzStalled, Search, filter_pool, fuzz, novelty
 from pifuzz_rllib.io.pool import to_table
 
 SMALL = FuzzConfig(pairs=40, ct=1.0, fmb=10)
@@ -144,8 +144,74 @@ def test_a_guard_on_a_domain_without_one_is_refused():
 
 
 def test_an_unreachable_ct_stops_with_a_clear_error(goto):
-    with pytest.raises(domains.PifuzzError, match="found 0 of 5 pairs.*lower fuzz.ct"):
+    with pytest.raises(FuzzStalled, match="found 0 of 5 pairs.*lower fuzz.ct"):
         fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=10, stall_iterations=20), seed=0)
+
+
+def test_a_stalled_fuzz_keeps_the_pairs_it_found():
+    # the corridor's observation is x alone: about 40 cells can be reached, so 100 pairs never come
+    from domain_plugins import Corridor
+
+    with pytest.raises(FuzzStalled, match=r"found (\d+) of 100 pairs, then none in \d+ candidates") as e:
+        fuzz(Corridor(), FuzzConfig(pairs=100, ct=0.5, fmb=3, stall_iterations=300), seed=0)
+    partial = e.value.partial
+    assert 0 < len(partial) < 100 and partial.fuzz["ended_by"] == "stall"
+    assert f"found {len(partial)} of 100" in str(e.value)
+
+
+def test_when_pairs_stop_coming_the_fuzz_says_why_naming_ct(goto, monkeypatch):
+    monkeypatch.setattr(fuzzer, "NOTICE_S", 0.0)
+    lines = []
+    with pytest.raises(FuzzStalled):
+        fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=3, stall_iterations=300), seed=0, notice=lines.append)
+    assert len(lines) == 1  # once, until the next pair
+    assert lines[0].startswith("no new pair in the last 100 candidates (")
+    assert "all candidates: 61% not novel, 39% ended during the mutation" in lines[0]  # the most common first
+    assert "CT=1000000000.0 may be too large for goto-object (lower fuzz.ct)" in lines[0]
+
+
+def test_a_time_budget_ends_the_fuzz_with_the_pairs_found_so_far(goto):
+    pool = fuzz(goto, FuzzConfig(pairs=10**6, ct=0.0, fmb=3, seconds=0.5), seed=0)
+    assert 0 < len(pool) < 10**6 and pool.fuzz["ended_by"] == "seconds"
+    assert len(pool.obs) == len(pool.s) == len(pool.s_relaxed)
+
+
+def test_the_default_stall_limit_is_reached_within_a_minute_or_two_on_a_cheap_domain():
+    # the MountainCar at CT 0.05 ran on for more than 10 minutes at 500,000 candidates
+    assert FuzzConfig.model_fields["stall_iterations"].default <= 100_000
+
+
+def test_the_solvable_search_mutates_only_the_states_that_passed_the_filter():
+    settings = FuzzConfig(pairs=6, ct=0.5, fmb=4, solvable_by="toy:odd_trap", solvable_runs=2, search="solvable")
+    search = Search(toy.Line(), settings, seed=1, reference=toy.odd_trap)
+    found = search.run(300)
+    assert search.seeds == [search.novel.states[0]] + [f.s for f in found]
+    assert search.counters.not_solvable > 0 and search.novel.size > len(search.seeds)  # CT's pool: every novel state
+    assert all(int(s["x"]) % 2 == 0 for s in search.seeds[1:])
+    a, b = (to_table(fuzz(toy.Line(), settings, seed=1, reference=toy.odd_trap)) for _ in range(2))
+    assert a.equals(b)
+    plain = fuzz(toy.Line(), settings.model_copy(update={"search": "plain"}), seed=1, reference=toy.odd_trap)
+    assert not to_table(plain).equals(a)
+
+
+def test_the_solvable_search_lets_the_reference_policy_make_the_policy_moves():
+    calls = []
+
+    def reference(obs):
+        calls.append(len(obs))
+        return toy.odd_trap(obs)
+
+    settings = FuzzConfig(pairs=4, ct=0.5, fmb=4, p_policy=1.0, solvable_by="r", solvable_runs=2, search="solvable")
+    pool = fuzz(toy.Line(), settings, seed=1, reference=reference)
+    c = pool.fuzz["counters"]
+    assert sum(calls) == c["env_steps"] + c["solvable_env_steps"]  # every move and every step of the check
+    plain = fuzz(toy.Line(), settings.model_copy(update={"search": "plain"}), seed=1, reference=reference)
+    assert plain.fuzz["counters"]["env_steps"] > 0  # plain: random moves, no policy given
+
+
+def test_the_solvable_search_needs_solvable_by():
+    with pytest.raises(ValueError, match="fuzz.search: solvable searches from the states a policy solves"):
+        FuzzConfig(pairs=1, ct=0.5, fmb=4, search="solvable")
 
 
 def test_pool_table_has_one_row_per_pair(goto):

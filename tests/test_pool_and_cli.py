@@ -276,6 +276,30 @@ def test_a_failed_fuzz_keeps_the_existing_output(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml", "pool.parquet"]
 
 
+def test_a_time_budget_ends_the_fuzz_with_a_valid_pool_and_says_so(tmp_path, capsys):
+    out = tmp_path / "pool.parquet"
+    argv = ["fuzz", "--config", "goto-object", "--pairs", "1000000", "--seconds", "1", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    pool, printed = read_pool(out), capsys.readouterr().out
+    assert 0 < len(pool) < 10**6 and pool.fuzz["ended_by"] == "seconds"
+    assert f"the time budget (--seconds 1) ended the fuzz: the pool has {len(pool)} of the 1000000 pairs" in printed
+
+
+def test_a_stalled_fuzz_writes_the_pairs_it_found_and_names_ct(tmp_path, capsys):
+    import domain_plugins
+
+    out = tmp_path / "pool.parquet"
+    path = write_config(
+        tmp_path,
+        f"domain: {{name: {domain_plugins.__file__}:Corridor}}\n"
+        "fuzz: {pairs: 100, ct: 0.5, fmb: 3, stall_iterations: 300}\n",
+    )
+    code, err = run_cli(capsys, "fuzz", "--config", str(path), "--out", str(out), "--quiet")
+    pool = read_pool(out)
+    assert 0 < len(pool) < 100 and pool.fuzz["ended_by"] == "stall"
+    assert_one_line_error(code, err, f"found {len(pool)} of 100 pairs, then none in", "CT=0.5", f"-> {out}")
+
+
 @pytest.mark.parametrize(
     "spec, fragment",
     [

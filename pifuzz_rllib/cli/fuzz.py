@@ -6,7 +6,7 @@ import argparse
 import time
 
 from pifuzz_rllib.cli.common import FLAGS, TRUST_HELP, fuzz_pool, output_file, policy_source, set_options
-from pifuzz_rllib.core.errors import Incomplete
+from pifuzz_rllib.core.errors import PifuzzError
 
 NEEDED = {"fuzz.pairs": "--pairs", "fuzz.ct": "--ct", "fuzz.fmb": "--fmb"}  # what a config would otherwise give
 
@@ -15,7 +15,6 @@ def _config(args: argparse.Namespace):
     """The run config: ``--config``, or ``--domain MODULE:CLASS`` (its default options) with the fuzz flags."""
     from pifuzz_rllib.core import domains
     from pifuzz_rllib.core.config import domain_config, load_config
-    from pifuzz_rllib.core.errors import PifuzzError
 
     given = set_options(
         {
@@ -31,16 +30,16 @@ def _config(args: argparse.Namespace):
             "seed": args.seed,
         }
     )
-    if (args.config is None) == (args.domain is None):
+    if (args.config is None) == (args.fuzz_domain is None):
         raise PifuzzError("pass either --config CONFIG or --domain MODULE:CLASS")
     if args.config is not None:
         return load_config(args.config, FLAGS, **given)
-    if not domains.is_spec(args.domain):
-        raise PifuzzError(f"--domain {args.domain!r}: expected MODULE:CLASS or path/to/file.py:CLASS (or --config)")
+    if not domains.is_spec(args.fuzz_domain):
+        raise PifuzzError(f"--domain {args.fuzz_domain!r}: expected MODULE:CLASS or path/to/file.py:CLASS")
     missing = [flag for key, flag in NEEDED.items() if key not in given]
     if missing:
-        raise PifuzzError(f"--domain {args.domain}: no config gives {', '.join(missing)}: pass them")
-    return domain_config(args.domain, flags=FLAGS, **given)
+        raise PifuzzError(f"--domain {args.fuzz_domain}: no config gives {', '.join(missing)}: pass them")
+    return domain_config(args.fuzz_domain, flags=FLAGS, **given)
 
 
 def _fuzz(args: argparse.Namespace) -> None:
@@ -59,7 +58,7 @@ def _fuzz(args: argparse.Namespace) -> None:
             raise
         e.partial.fuzz["policy"] = args.policy
         write_pool(args.out, e.partial)
-        raise Incomplete(f"{e}; the {len(e.partial)} pairs found -> {args.out}") from None
+        raise PifuzzError(f"{e}; the {len(e.partial)} pairs found -> {args.out}") from None
     pool.fuzz["policy"] = args.policy
     write_pool(args.out, pool)
     c = pool.fuzz["counters"]
@@ -89,6 +88,7 @@ def add_parsers(sub) -> None:
     f.add_argument("--config", help="run config: a shipped config's name (lunar-lander) or a path")
     f.add_argument(
         "--domain",
+        dest="fuzz_domain",
         metavar="PLUGIN",
         help="instead of --config: a plugin domain (MODULE:CLASS or path/to/file.py:CLASS; imported, which runs "
         "its code) with its default options and the oracle's defaults; needs --pairs, --ct and --fmb",

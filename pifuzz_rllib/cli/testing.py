@@ -22,8 +22,7 @@ def _test(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
     from pifuzz_rllib.core import domains
-    from pifuzz_rllib.core.config import load_config
-    from pifuzz_rllib.core.errors import PifuzzError
+    from pifuzz_rllib.core.config import domain_config, load_config
     from pifuzz_rllib.core.oracle import probe_policy
     from pifuzz_rllib.core.policies import batched
     from pifuzz_rllib.distributed.oracle_workers import Oracle, TestIncomplete
@@ -48,11 +47,13 @@ def _test(args: argparse.Namespace) -> None:
     if args.config:  # the user's config: the pool must be of its domain
         config = load_config(args.config, FLAGS, **given)
         pool = read_pool(args.pool, expect=config.domain.build())
-    else:  # the oracle section of the shipped config of the pool's domain (whatever the pool's domain options)
+    else:
         pool = read_pool(args.pool)
-        if domains.import_spec(pool.domain) is not None:
-            raise PifuzzError(f"{args.pool}: a pool of the plugin domain {pool.domain.name!r}: pass its --config")
-        config = load_config(pool.domain.name, FLAGS, **given)
+        spec = domains.import_spec(pool.domain)
+        if spec is None:  # the oracle section of the shipped config of the pool's domain (whatever its options)
+            config = load_config(pool.domain.name, FLAGS, **given)
+        else:  # a plugin (named by --domain): the oracle's defaults, the pool's domain options and fuzz settings
+            config = domain_config(spec, pool.domain.options(), pool.fuzz.get("settings"), FLAGS, **given)
     oracle_config = config.oracle
     settings = oracle_config.settings(config.seed)
     env = pool.domain.make_env()

@@ -43,7 +43,7 @@ import numpy as np
 
 from pifuzz_rllib.core.config import FuzzConfig
 from pifuzz_rllib.core.domains.base import SEED_BOUND, SUCCESS, Domain, StateRecord
-from pifuzz_rllib.core.errors import Incomplete, NotRelaxable, PifuzzError
+from pifuzz_rllib.core.errors import NotRelaxable, PifuzzError
 from pifuzz_rllib.core.multiset import canonical, state_key
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, run_seed
 from pifuzz_rllib.core.policies import BatchPolicy, Policy
@@ -171,9 +171,9 @@ def filter_pool(pool: Pool, settings: FuzzConfig, reference: BatchPolicy | None 
     )
 
 
-class FuzzStalled(Incomplete):
-    """The fuzz ended without its pairs: ``fuzz.stall_iterations`` candidates in a row gave no new pair.
-    ``partial``: the pool of the pairs found before."""
+class FuzzStalled(PifuzzError):
+    """The fuzz ended without its pairs: ``fuzz.stall_iterations`` candidates in a row gave no new pair (CT too
+    high for the domain: bad input, exit code 2). ``partial``: the pool of the pairs found before."""
 
     def __init__(self, message: str, partial: Pool):
         super().__init__(message)
@@ -339,7 +339,7 @@ class PoolBuilder:
         if self.full or self.over_budget:
             return True
         quiet = time.monotonic() - self.last_pair_at
-        if self.notice is not None and not self.noticed and quiet >= NOTICE_S:
+        if self.notice is not None and not self.noticed and self.since and quiet >= NOTICE_S:
             self.noticed = True
             self.notice(self.stall_line(quiet))
         return False
