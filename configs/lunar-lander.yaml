@@ -9,6 +9,8 @@ fuzz:
   fmb: 25            # π-fuzz's lunar setting
   p_seed: 0.8
   p_policy: 0.2
+  solvable_fmb: 60   # --search solvable only: walks of up to 59 actions, half of them the heuristic's
+                     # (p_reference 0.5), reach novel states it recovers from (docs/performance.md)
 oracle:
   runs: 5            # N (the paper gives none)
   batch: 64          # live episodes per worker

@@ -194,19 +194,25 @@ def test_the_solvable_search_mutates_only_the_states_that_passed_the_filter():
     assert not to_table(plain).equals(a)
 
 
-def test_the_solvable_search_lets_the_reference_policy_make_the_policy_moves():
+def test_the_solvable_search_walks_up_to_solvable_fmb_with_the_reference_policy_taking_p_reference():
     calls = []
 
     def reference(obs):
         calls.append(len(obs))
         return toy.odd_trap(obs)
 
-    settings = FuzzConfig(pairs=4, ct=0.5, fmb=4, p_policy=1.0, solvable_by="r", solvable_runs=2, search="solvable")
-    pool = fuzz(toy.Line(), settings, seed=1, reference=reference)
-    c = pool.fuzz["counters"]
-    assert sum(calls) == c["env_steps"] + c["solvable_env_steps"]  # every move and every step of the check
-    plain = fuzz(toy.Line(), settings.model_copy(update={"search": "plain"}), seed=1, reference=reference)
-    assert plain.fuzz["counters"]["env_steps"] > 0  # plain: random moves, no policy given
+    settings = FuzzConfig(
+        pairs=4, ct=0.5, fmb=2, solvable_fmb=6, p_reference=1.0, solvable_by="r", solvable_runs=2, search="solvable"
+    )
+    search = Search(toy.Line(), settings, seed=1, reference=reference)
+    search.run(50)
+    c = search.counters
+    assert sum(calls) == c.env_steps + c.solvable_env_steps  # every move and every step of the check
+    assert c.env_steps > c.iterations  # walks longer than fmb's single action
+    calls.clear()
+    plain = Search(toy.Line(), settings.model_copy(update={"search": "plain"}), seed=1, reference=reference)
+    plain.run(50)
+    assert sum(calls) == plain.counters.solvable_env_steps and plain.counters.env_steps == plain.counters.iterations
 
 
 def test_the_solvable_search_needs_solvable_by():

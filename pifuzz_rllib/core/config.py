@@ -85,8 +85,17 @@ class FuzzConfig(_Strict):
     search: Literal["plain", "solvable"] = Field(
         "plain",
         description="plain: π-fuzz's search (every novel state is a seed); solvable: mutate only the states that "
-        "passed solvable_by (and the first reset state), the solvable_by policy making the p_policy moves when no "
-        "policy is given (docs/method.md)",
+        "passed solvable_by (and the first reset state), by walks of up to solvable_fmb-1 actions of which the "
+        "solvable_by policy takes p_reference (docs/method.md)",
+    )
+    p_reference: float = Field(
+        0.5, ge=0, le=1, description="solvable search: probability that a mutation action is the solvable_by policy's"
+    )
+    solvable_fmb: int | None = Field(
+        None,
+        ge=2,
+        description="solvable search: its mutations take 1 to solvable_fmb-1 actions (none: fmb); longer walks "
+        "reach novel states, and the reference policy's moves keep them recoverable",
     )
     seconds: float | None = Field(
         None, gt=0, description="time budget: end the fuzz after this many seconds with the pairs found so far"

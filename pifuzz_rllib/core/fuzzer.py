@@ -18,9 +18,9 @@ step 5 it also becomes the pair (relax(s), s). So with ``fuzz.search: plain``
 (π-fuzz) the filters choose which of π-fuzz's states become pairs without
 changing where π-fuzz explores. ``fuzz.search: solvable`` (a departure from
 π-fuzz, docs/method.md) mutates only the states that passed the filters (and
-the first reset state), and lets the reference policy make the p_policy moves
-when no policy is given; the novelty test (CT, against every novel state) and
-the relaxation stay π-fuzz's.
+the first reset state), by longer walks (``solvable_fmb``) of which the
+reference policy takes a share (``p_reference``); the novelty test (CT, against
+every novel state) and the relaxation stay π-fuzz's.
 
 The search runs in rounds of ``ROUND`` candidates (``Search.run``);
 ``PoolBuilder`` takes the rounds' pairs into D in a fixed order and ends the
@@ -195,8 +195,8 @@ class Search:
 
     ``policy``: ``obs -> action``, the policy of the p_policy mutations. ``reference``: the ``fuzz.solvable_by``
     policy as a batched ``obs batch -> actions``, required when that is set. With ``fuzz.search: solvable`` the
-    seeds are the states that passed the pair filters (and the first reset state), and the reference policy
-    makes the p_policy moves when no ``policy`` is given.
+    seeds are the states that passed the pair filters (and the first reset state), a mutation takes 1 to
+    ``solvable_fmb`` - 1 actions, and each is the reference policy's with probability ``p_reference``.
     """
 
     def __init__(
@@ -219,10 +219,20 @@ class Search:
         self.solvable = settings.search == "solvable"
         # The states mutated: π-fuzz's every novel state (the same list), or those that became pairs.
         self.seeds = [self.novel.states[0]] if self.solvable else self.novel.states
-        if self.solvable and policy is None:
-            policy = functools.partial(_one, reference)
         self.policy = policy
+        self.reference = functools.partial(_one, reference) if self.solvable else None
+        self.fmb = (settings.solvable_fmb or settings.fmb) if self.solvable else settings.fmb
         self.counters = FuzzCounters()
+
+    def _action(self, obs) -> Any:
+        """A mutation action: the reference policy's (solvable search, with probability ``p_reference``), the
+        policy's (with probability ``p_policy``, if given) or a random one."""
+        rng, st = self.rng, self.settings
+        if self.reference is not None and rng.random() < st.p_reference:
+            return self.reference(obs)
+        if self.policy is not None and rng.random() < st.p_policy:
+            return self.policy(obs)
+        return self.actions.sample()
 
     def run(self, candidates: int, pairs: int | None = None) -> list[Found]:
         """Try ``candidates`` more candidates, or fewer if ``pairs`` pairs are found first; the pairs found."""
@@ -237,10 +247,8 @@ class Search:
             else:
                 obs, _ = env.reset(seed=int(rng.integers(SEED_BOUND)))
             ended = False
-            for _ in range(int(rng.integers(1, settings.fmb))):
-                use_policy = self.policy is not None and rng.random() < settings.p_policy
-                action = self.policy(obs) if use_policy else self.actions.sample()
-                obs, _, term, trunc, _ = env.step(action)
+            for _ in range(int(rng.integers(1, self.fmb))):
+                obs, _, term, trunc, _ = env.step(self._action(obs))
                 n.env_steps += 1
                 if term or trunc:
                     ended = True
