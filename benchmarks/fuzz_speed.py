@@ -12,9 +12,9 @@ size; a straight-line projection from the mean rate, which can only be lower,
 is printed beside it.
 
 With ``--workers-pairs N`` it instead times a pool of N pairs built by one
-local fuzzer and by one Ray worker per core, side by side. The shards of a
-parallel run each fill a smaller pool, where states are easier to keep, so the
-ratio can exceed the core count.
+local fuzzer and by one Ray worker per core, side by side. The searches of a
+parallel run each hold about 1/K of the pool (CT holds within a search), where
+states are easier to keep, so the ratio can exceed the core count.
 """
 
 from __future__ import annotations
