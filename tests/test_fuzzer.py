@@ -165,9 +165,19 @@ def test_when_pairs_stop_coming_the_fuzz_says_why_naming_ct(goto, monkeypatch):
     with pytest.raises(FuzzStalled):
         fuzz(goto, FuzzConfig(pairs=5, ct=1e9, fmb=3, stall_iterations=300), seed=0, notice=lines.append)
     assert len(lines) == 1  # once, until the next pair
-    assert lines[0].startswith("no new pair in the last 100 candidates (")
+    assert lines[0].startswith("no new pair in the last 100 candidates, ")
     assert "all candidates: 61% not novel, 39% ended during the mutation" in lines[0]  # the most common first
     assert "CT=1000000000.0 may be too large for goto-object (lower fuzz.ct)" in lines[0]
+
+
+def test_when_pairs_come_too_slowly_for_the_pool_the_fuzz_says_so_naming_ct(goto, monkeypatch):
+    monkeypatch.setattr(fuzzer, "NOTICE_S", 0.2)
+    monkeypatch.setattr(fuzzer, "SLOW_S", 0.5)  # below the time budget left: the budget ends it later
+    lines = []
+    fuzz(goto, FuzzConfig(pairs=10**6, ct=3.0, fmb=10, seconds=1.5), seed=0, notice=lines.append)
+    slow = [line for line in lines if line.startswith("pairs come slowly: ")]
+    assert len(slow) == 1 and " h (" in slow[0] and "pairs so far; all candidates: " in slow[0]
+    assert "CT=3.0" in slow[0]
 
 
 def test_a_time_budget_ends_the_fuzz_with_the_pairs_found_so_far(goto):

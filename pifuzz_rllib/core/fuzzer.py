@@ -49,7 +49,8 @@ from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, run_seed
 from pifuzz_rllib.core.policies import BatchPolicy, Policy
 
 ROUND = 100  # candidates a search tries between two looks at D (a worker's unit of work)
-NOTICE_S = 60.0  # seconds without a new pair before the fuzz says why
+NOTICE_S = 60.0  # seconds without a new pair before the fuzz says why; and the window of its pair rate
+SLOW_S = 3600.0  # a fuzz whose last window's rate needs longer than this for the rest of D says so
 
 
 def novelty(obs: np.ndarray, pool_obs: np.ndarray) -> float:
@@ -287,7 +288,9 @@ class PoolBuilder:
     so where the fuzz ends depends on the rounds alone, not on when they came (a time budget aside).
 
     ``progress(n)`` is told the pairs taken; ``notice(line)`` once when no pair has come for ``NOTICE_S`` s
-    (again after the next pair); ``meta()`` gives the pool's ``fuzz`` metadata.
+    (again after the next pair), and once when the pairs of the last ``NOTICE_S`` s came so slowly that the
+    rest of D would take more than ``SLOW_S`` s (and the time budget, if any, ends later); ``meta()`` gives the
+    pool's ``fuzz`` metadata.
     """
 
     def __init__(
@@ -304,8 +307,9 @@ class PoolBuilder:
         self.obs: list[np.ndarray] = []
         self.since = 0  # candidates taken since the last pair
         self.stalled = False
-        self.start = self.last_pair_at = time.monotonic()
-        self.noticed = False
+        self.start = self.last_pair_at = self.window_at = time.monotonic()
+        self.window_pairs = 0  # pairs taken when the rate's window began
+        self.noticed = self.told_slow = False
 
     def __len__(self) -> int:
         return len(self.s)
@@ -346,14 +350,27 @@ class PoolBuilder:
             )
         if self.full or self.over_budget:
             return True
-        quiet = time.monotonic() - self.last_pair_at
-        if self.notice is not None and not self.noticed and self.since and quiet >= NOTICE_S:
-            self.noticed = True
-            self.notice(self.stall_line(quiet))
+        if self.notice is not None:
+            self._tell(time.monotonic())
         return False
 
-    def stall_line(self, quiet: float) -> str:
-        """What the fuzz tells when no pair has come for ``quiet`` seconds: why its candidates were dropped."""
+    def _tell(self, now: float) -> None:
+        quiet, window = now - self.last_pair_at, now - self.window_at
+        if not self.noticed and self.since and quiet >= NOTICE_S:
+            self.noticed = True
+            self.notice(self.why(f"no new pair in the last {self.since} candidates, {quiet:.0f} s"))
+        elif window >= NOTICE_S:
+            rate, left = (len(self) - self.window_pairs) / window, self.settings.pairs - len(self)
+            budget = self.settings.seconds
+            budget_left = float("inf") if budget is None else budget - (now - self.start)
+            if not self.told_slow and rate > 0 and min(left / rate, budget_left) > SLOW_S:
+                self.told_slow = True
+                head = f"pairs come slowly: {len(self) - self.window_pairs} in the last {window:.0f} s, so the other"
+                self.notice(self.why(f"{head} {left} take about {left / rate / 3600:.1f} h"))
+            self.window_at, self.window_pairs = now, len(self)
+
+    def why(self, head: str) -> str:
+        """``head`` and why the fuzz's candidates were dropped, naming CT: what it tells when pairs stop coming."""
         c, st = self.meta()["counters"], self.settings
         tried = max(1, c["iterations"])
         why = {
@@ -372,8 +389,8 @@ class PoolBuilder:
             "not solvable": f"few novel states are solvable (fuzz.search: solvable; CT={st.ct})",
         }.get(top, f"CT={st.ct}")
         return (
-            f"no new pair in the last {self.since} candidates ({quiet:.0f} s; {len(self)} of {st.pairs} pairs "
-            f"so far; all candidates: {shares}): {hint}; --seconds ends the fuzz with the pairs found"
+            f"{head} ({len(self)} of {st.pairs} pairs so far; all candidates: {shares}): {hint}; --seconds ends "
+            "the fuzz with the pairs found"
         )
 
     def pool(self) -> Pool:
