@@ -71,6 +71,7 @@ EXPLORE = [
     ("solvable, deeper random walks", "solvable", 0.0, 50),
     ("solvable, reference 0.2", "solvable", 0.2, 25),
     ("solvable, reference 0.8", "solvable", 0.8, 25),
+    ("solvable, reference 0.2, FMB 10", "solvable", 0.2, 10),
     ("solvable, reference 0.3, FMB 100", "solvable", 0.3, 100),
     ("solvable, reference 0.5, FMB 60 (the default)", "solvable", 0.5, 60),
     ("solvable, reference 0.6, FMB 150", "solvable", 0.6, 150),
