@@ -139,7 +139,7 @@ def test_rllib_policies_give_identical_verdicts_on_one_and_two_workers(ray_sessi
     two.shutdown()
 
 
-def test_a_sampled_policy_gives_the_same_verdicts_on_any_workers_and_in_any_order(ray_session):
+def test_a_sampled_policy_gives_the_same_verdicts_on_any_workers_and_in_any_order(line_oracles):
     """Sampled actions (``oracle.greedy: false``) come from each episode's own stream, seeded by its (pair, side,
     run): 1, 2 or 3 workers, dealing heaviest first, and one runner taking the pairs in reverse all agree."""
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -151,13 +151,12 @@ def test_a_sampled_policy_gives_the_same_verdicts_on_any_workers_and_in_any_orde
     config = PPOConfig().rl_module(model_config={"fcnet_hiddens": [8]})
     snapshot = snapshot_template(config, env.observation_space, env.action_space)
     sampled = dataclasses.replace(SETTINGS, greedy=False, early_exit=False)
-    found = []
-    for k in (1, 2, 3):
-        oracle = Oracle(pool, workers=k, num_cpus=0.25)
-        try:
-            found += [verdicts(oracle.test(snapshot, sampled)) for _ in range(2)]  # the second deals by cost
-        finally:
-            oracle.shutdown()
+    three = Oracle(pool, workers=3, num_cpus=0.25)
+    try:
+        # the second test of each oracle deals by the costs of its first
+        found = [verdicts(oracle.test(snapshot, sampled)) for oracle in (*line_oracles, three) for _ in range(2)]
+    finally:
+        three.shutdown()
 
     def alone(greedy: bool, order) -> list:
         policy = resolve(snapshot, env.observation_space, env.action_space, greedy, seed=1)
