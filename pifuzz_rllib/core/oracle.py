@@ -29,7 +29,10 @@ so verdicts do not depend on early exit, the number of workers or the order
 of pairs. A matmul's float result for one row can depend on the number of
 rows, so a policy may set ``min_batch``: smaller batches are padded with
 zeros up to it (RLModule policies probe the smallest batch size from which
-their rows are exact, or ask for the full ``batch``).
+their rows are exact, or ask for the full ``batch``). A sampled policy
+(``oracle.greedy: false``) draws each episode's actions from that episode's
+own stream, seeded by its (pair, side, run) (``action_seed``), so sampled
+verdicts do not depend on the dealing either.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.policies import BatchPolicy
 
 VERDICTS = ("return", "return_solved", "outcome")
+ACTIONS = 0x5A4D  # keeps the action seeds apart from every env seed
 
 
 def witnesses(
@@ -83,6 +87,13 @@ def is_bug(
 def run_seed(seed: int, pair_id: int, run: int) -> int:
     """The env seed of run ``run`` of pair ``pair_id``, shared by s and s' (common random numbers)."""
     return int(np.random.SeedSequence([seed, pair_id, run]).generate_state(1)[0])
+
+
+def action_seed(env_seed: int, side: int) -> int:
+    """The seed of a sampled policy's actions in one episode: its env seed (for a pair's run, from (seed, pair,
+    run)) and its side (0: from s, or from a reset; 1: from s'). Each episode samples from its own stream, so its
+    actions do not depend on the episodes beside it, their order or the worker that runs them."""
+    return int(np.random.SeedSequence([env_seed, side, ACTIONS]).generate_state(1)[0])
 
 
 def reset_seeds(seed: int, episodes: int) -> list[int]:
@@ -155,6 +166,7 @@ class _Episode:
     scale: float = 1.0  # γ^t
     steps: int = 0
     outcome: str = ""
+    rng: np.random.Generator | None = None  # a sampled policy's stream for this episode (action_seed)
 
 
 class _PairScheduler:
@@ -179,8 +191,8 @@ class _PairScheduler:
         self.order: list[int] = []  # pair ids in the order they were read
         self.done: dict[int, PairResult] = {}
 
-    def next_run(self) -> list[tuple[StateRecord, int, object]] | None:
-        """The two episodes (start state, seed, tag) of the next run, or None."""
+    def next_run(self) -> list[tuple[StateRecord, int, int, object]] | None:
+        """The two episodes (start state, env seed, action seed, tag) of the next run, or None."""
         if not self.todo:
             if self.hold is not None and len(self.order) - len(self.done) >= self.hold:
                 return None  # every unsettled pair has its run in flight: the next pair waits for one to settle
@@ -192,7 +204,10 @@ class _PairScheduler:
         pair, run = self.todo.popleft()
         seed = run_seed(self.st.seed, pair.pair_id, run)
         pair.seeds.append(seed)
-        return [(pair.s, seed, (pair, False)), (pair.s_relaxed, seed, (pair, True))]
+        return [
+            (pair.s, seed, action_seed(seed, 0), (pair, False)),
+            (pair.s_relaxed, seed, action_seed(seed, 1), (pair, True)),
+        ]
 
     def finished(self, tag: tuple[_Pair, bool], ep: _Episode) -> None:
         pair, relaxed = tag
@@ -239,11 +254,11 @@ class _StartScheduler:
         self.done: dict[int, tuple[float, str]] = {}
         self.env_steps = 0
 
-    def next_run(self) -> list[tuple[StateRecord | None, int, object]] | None:
+    def next_run(self) -> list[tuple[StateRecord | None, int, int, object]] | None:
         if not self.todo:
             return None
         i, (state, seed) = self.todo.popleft()
-        return [(state, seed, i)]
+        return [(state, seed, action_seed(seed, 0), i)]
 
     def finished(self, tag: int, ep: _Episode) -> None:
         self.done[tag] = (ep.ret, ep.outcome)
@@ -314,6 +329,56 @@ class Work:
         return self.policy_rows / self.policy_calls if self.policy_calls else float("nan")
 
 
+class EnvLoop:
+    """``BatchEnvs`` over ``make_env`` envs, one per slot, stepped one after another (a domain without a batched
+    simulator). ``envs`` is grown as slots are used and may be shared across runners (an oracle worker's)."""
+
+    def __init__(self, domain: Domain, envs: list[gym.Env]):
+        self.domain, self.envs = domain, envs
+        self._last: dict[int, tuple[float, bool, bool, dict]] = {}  # slot -> its last step's (r, term, trunc, info)
+
+    @property
+    def size(self) -> int:
+        return len(self.envs)
+
+    def _env(self, slot: int) -> gym.Env:
+        while len(self.envs) <= slot:
+            self.envs.append(self.domain.make_env())
+        return self.envs[slot]
+
+    @property
+    def observation_space(self) -> gym.Space:
+        return self._env(0).observation_space
+
+    @property
+    def action_space(self) -> gym.Space:
+        return self._env(0).action_space
+
+    def reset(self, slot: int, seed: int | None) -> np.ndarray:
+        return self._env(slot).reset(seed=seed)[0]
+
+    def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray:
+        return self.domain.restore(self._env(slot), state, seed=seed)
+
+    def step(self, slots: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        obs, rewards, terms, truncs = [], [], [], []
+        for k, action in zip(slots.tolist(), actions):
+            o, r, term, trunc, info = self.envs[k].step(action)
+            self._last[k] = (float(r), bool(term), bool(trunc), info)
+            obs.append(np.asarray(o, dtype=np.float32))
+            rewards.append(float(r))
+            terms.append(bool(term))
+            truncs.append(bool(trunc))
+        return np.stack(obs), np.array(rewards), np.array(terms), np.array(truncs)
+
+    def outcomes(self, slots: np.ndarray, terminated: np.ndarray) -> list[str]:
+        """``Domain.outcome`` of each slot's env after the step that ended its episode."""
+        return [self.domain.outcome(self.envs[k], *self._last[k]) for k in np.asarray(slots).tolist()]
+
+    def snapshot(self, slot: int) -> StateRecord:
+        return self.domain.snapshot(self.envs[slot])
+
+
 class LockstepRunner:
     """Runs the oracle on pairs with one batched policy call per env step; ``work`` counts what it costs."""
 
@@ -328,13 +393,8 @@ class LockstepRunner:
         """``envs``: a list of the domain's envs to reuse (grown as needed), e.g. across tests."""
         self.domain, self.policy, self.settings, self.name = domain, policy, settings, name
         self._envs = [] if envs is None else envs
-        self._sim: BatchEnvs | bool | None = None  # the domain's batched simulator (False: it has none)
+        self._sim: BatchEnvs | None = None  # the domain's batched simulator, or an EnvLoop over _envs
         self.work = Work()
-
-    def _env(self, slot: int) -> gym.Env:
-        while len(self._envs) <= slot:
-            self._envs.append(self.domain.make_env())
-        return self._envs[slot]
 
     def test(
         self,
@@ -367,13 +427,12 @@ class LockstepRunner:
         return self.episodes([(None, seed) for seed in seeds])
 
     def _run(self, scheduler) -> None:
-        """Step every live episode in lockstep until the scheduler has no more."""
+        """Step every live episode in lockstep until the scheduler has no more: one policy call and one step of
+        the domain's batched simulator (or of each slot's env, ``EnvLoop``) per env step."""
         if self._sim is None:
-            self._sim = self.domain.batch(self.settings.batch) or False
-        if self._sim:
-            self._run_batched(scheduler, self._sim)
-            return
-        st = self.settings
+            self._sim = self.domain.batch(self.settings.batch) or EnvLoop(self.domain, self._envs)
+        sim, st = self._sim, self.settings
+        sampled = getattr(self.policy, "sampled", False)
         live: dict[int, _Episode] = {}  # slot -> episode
         free = list(range(st.batch))[::-1]
 
@@ -382,61 +441,21 @@ class LockstepRunner:
                 run = scheduler.next_run()
                 if run is None:
                     return
-                for state, seed, tag in run:
-                    slot = free.pop()
-                    env = self._env(slot)
-                    if state is None:
-                        obs = env.reset(seed=seed)[0]
-                    else:
-                        obs = self.domain.restore(env, state, seed=seed)
-                        self.work.restores += 1
-                        self.work.replay_steps += self.domain.replay_steps(state)
-                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
-
-        refill()
-        while live:
-            slots = list(live)
-            actions = self._act(np.stack([live[k].obs for k in slots]))
-            for k, action in zip(slots, actions):
-                ep = live[k]
-                obs, r, term, trunc, info = self._envs[k].step(action)
-                ep.ret += ep.scale * float(r)
-                ep.scale *= st.discount
-                ep.steps += 1
-                self.work.episode_steps += 1
-                if term or trunc:
-                    ep.outcome = self.domain.outcome(self._envs[k], float(r), term, trunc, info)
-                    del live[k]
-                    free.append(k)
-                    scheduler.finished(ep.tag, ep)
-                else:
-                    ep.obs = np.asarray(obs, dtype=np.float32)
-            refill()
-
-    def _run_batched(self, scheduler, sim: BatchEnvs) -> None:
-        """``_run`` on a domain's batched simulator: all live episodes step in one call."""
-        st = self.settings
-        live: dict[int, _Episode] = {}
-        free = list(range(st.batch))[::-1]
-
-        def refill() -> None:
-            while len(free) >= scheduler.width:
-                run = scheduler.next_run()
-                if run is None:
-                    return
-                for state, seed, tag in run:
+                for state, seed, actions_seed, tag in run:
                     slot = free.pop()
                     if state is None:
                         obs = sim.reset(slot, seed)
                     else:
                         obs = sim.restore(slot, state, seed=seed)
                         self.work.restores += 1
-                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32))
+                        self.work.replay_steps += self.domain.replay_steps(state)
+                    rng = np.random.default_rng(actions_seed) if sampled else None
+                    live[slot] = _Episode(tag, np.asarray(obs, dtype=np.float32), rng=rng)
 
         refill()
         while live:
             slots = np.array(list(live))
-            actions = self._act(np.stack([live[k].obs for k in slots]), sim.action_space)
+            actions = self._act(np.stack([live[k].obs for k in slots]), [live[k].rng for k in slots], sim.action_space)
             obs, rewards, term, trunc = sim.step(slots, actions)
             ended = term | trunc
             outcomes = dict(zip(slots[ended].tolist(), sim.outcomes(slots[ended], term[ended])))
@@ -455,7 +474,8 @@ class LockstepRunner:
                     ep.obs = np.asarray(obs[j], dtype=np.float32)
             refill()
 
-    def _act(self, obs: np.ndarray, action_space: gym.Space | None = None) -> np.ndarray:
+    def _act(self, obs: np.ndarray, rngs: list[np.random.Generator | None], action_space: gym.Space) -> np.ndarray:
+        """The policy's actions on ``obs``; a sampled policy (``policy.sampled``) draws row i with ``rngs[i]``."""
         n = len(obs)
         self.work.policy_calls += 1
         self.work.policy_rows += n
@@ -463,14 +483,17 @@ class LockstepRunner:
         if n < pad_to:  # a matmul's result for a row can depend on the batch's shape: see min_batch
             obs = np.concatenate([obs, np.zeros((pad_to - n, *obs.shape[1:]), obs.dtype)])
         try:
-            actions = self.policy(obs)
+            if getattr(self.policy, "sampled", False):
+                actions = self.policy(obs, rngs=rngs + [np.random.default_rng(0)] * (len(obs) - n))  # pads: any
+            else:
+                actions = self.policy(obs)
         except PifuzzError:
             raise
         except Exception as e:
             raise PifuzzError(f"{self.name} raised {type(e).__name__}: {e}") from None
         try:
             actions = np.asarray(actions)[:n]
-            check_actions(actions, action_space or self._envs[0].action_space, n)
+            check_actions(actions, action_space, n)
         except PifuzzError as e:
             raise PifuzzError(f"{self.name}: {e}") from None
         return actions
