@@ -221,3 +221,13 @@ runs:
   - 3.31
   - 22.83
   segments: 1
+- folder: standard-seed3
+  command: pifuzz train --config goto-object --mode standard --seed 3 --verdict return
+    --pool pool.parquet --out standard-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2094.6
+  load:
+  - 0.83
+  - 26.61
+  segments: 1
