@@ -231,3 +231,13 @@ runs:
   - 0.83
   - 26.61
   segments: 1
+- folder: guided-seed3
+  command: pifuzz train --config goto-object --mode guided --seed 3 --verdict return
+    --pool pool.parquet --out guided-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2138.6
+  load:
+  - 0.83
+  - 26.61
+  segments: 1
