@@ -241,3 +241,13 @@ runs:
   - 0.83
   - 26.61
   segments: 1
+- folder: control-seed3
+  command: pifuzz train --config goto-object --mode control --seed 3 --verdict return
+    --pool pool.parquet --out control-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2639.6
+  load:
+  - 9.97
+  - 27.6
+  segments: 1
