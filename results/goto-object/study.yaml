@@ -251,3 +251,13 @@ runs:
   - 9.97
   - 27.6
   segments: 1
+- folder: standard-seed4
+  command: pifuzz train --config goto-object --mode standard --seed 4 --verdict return
+    --pool pool.parquet --out standard-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2618.8
+  load:
+  - 8.7
+  - 27.79
+  segments: 1
