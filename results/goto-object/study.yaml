@@ -261,3 +261,13 @@ runs:
   - 8.7
   - 27.79
   segments: 1
+- folder: guided-seed4
+  command: pifuzz train --config goto-object --mode guided --seed 4 --verdict return
+    --pool pool.parquet --out guided-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 1548.0
+  load:
+  - 6.14
+  - 16.08
+  segments: 1
