@@ -271,3 +271,13 @@ runs:
   - 6.14
   - 16.08
   segments: 1
+- folder: control-seed4
+  command: pifuzz train --config goto-object --mode control --seed 4 --verdict return
+    --pool pool.parquet --out control-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 1537.4
+  load:
+  - 6.13
+  - 16.82
+  segments: 1
