@@ -281,3 +281,13 @@ runs:
   - 6.13
   - 16.82
   segments: 1
+- folder: standard-seed5
+  command: pifuzz train --config goto-object --mode standard --seed 5 --verdict return
+    --pool pool.parquet --out standard-seed5 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 654.5
+  load:
+  - 4.33
+  - 8.08
+  segments: 1
