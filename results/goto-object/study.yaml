@@ -291,3 +291,13 @@ runs:
   - 4.33
   - 8.08
   segments: 1
+- folder: guided-seed5
+  command: pifuzz train --config goto-object --mode guided --seed 5 --verdict return
+    --pool pool.parquet --out guided-seed5 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 658.6
+  load:
+  - 4.33
+  - 8.08
+  segments: 1
