@@ -221,3 +221,83 @@ runs:
   - 3.31
   - 22.83
   segments: 1
+- folder: standard-seed3
+  command: pifuzz train --config goto-object --mode standard --seed 3 --verdict return
+    --pool pool.parquet --out standard-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2094.6
+  load:
+  - 0.83
+  - 26.61
+  segments: 1
+- folder: guided-seed3
+  command: pifuzz train --config goto-object --mode guided --seed 3 --verdict return
+    --pool pool.parquet --out guided-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2138.6
+  load:
+  - 0.83
+  - 26.61
+  segments: 1
+- folder: control-seed3
+  command: pifuzz train --config goto-object --mode control --seed 3 --verdict return
+    --pool pool.parquet --out control-seed3 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2639.6
+  load:
+  - 9.97
+  - 27.6
+  segments: 1
+- folder: standard-seed4
+  command: pifuzz train --config goto-object --mode standard --seed 4 --verdict return
+    --pool pool.parquet --out standard-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 2618.8
+  load:
+  - 8.7
+  - 27.79
+  segments: 1
+- folder: guided-seed4
+  command: pifuzz train --config goto-object --mode guided --seed 4 --verdict return
+    --pool pool.parquet --out guided-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 1548.0
+  load:
+  - 6.14
+  - 16.08
+  segments: 1
+- folder: control-seed4
+  command: pifuzz train --config goto-object --mode control --seed 4 --verdict return
+    --pool pool.parquet --out control-seed4 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 1537.4
+  load:
+  - 6.13
+  - 16.82
+  segments: 1
+- folder: standard-seed5
+  command: pifuzz train --config goto-object --mode standard --seed 5 --verdict return
+    --pool pool.parquet --out standard-seed5 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 654.5
+  load:
+  - 4.33
+  - 8.08
+  segments: 1
+- folder: guided-seed5
+  command: pifuzz train --config goto-object --mode guided --seed 5 --verdict return
+    --pool pool.parquet --out guided-seed5 --quiet
+  commit: 86abefa
+  date: '2026-12-22'
+  wall_seconds: 658.6
+  load:
+  - 4.33
+  - 8.08
+  segments: 1
