@@ -105,6 +105,14 @@ class BugStartWrapper(gym.Wrapper):
         return self.choice.toss()
 
     @property
+    def starts(self) -> list[StateRecord]:
+        return self.choice.starts
+
+    @property
+    def p_star(self) -> float:
+        return self.choice.p_star
+
+    @property
     def start_state(self) -> StateRecord | None:
         return self.choice.start_state
 

@@ -38,6 +38,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
 from pifuzz_rllib.core.domains.base import StateRecord
+from pifuzz_rllib.core.domains.highway_sim import HighwaySim, SimEnv
 from pifuzz_rllib.core.domains.traffic import TrafficDomain
 
 SIMS = ("highway-env", "batched")
@@ -64,8 +65,6 @@ class Highway(TrafficDomain):
     def batch(self, size: int) -> Any:
         if not self.batched():
             return None
-        from pifuzz_rllib.core.domains.highway_sim import HighwaySim
-
         env = self.reference_env()
         env.reset(seed=0)
         return HighwaySim(env, size)
@@ -75,8 +74,6 @@ class Highway(TrafficDomain):
     def make_env(self) -> gym.Env:
         if not self.batched():
             return self.reference_env()
-        from pifuzz_rllib.core.domains.highway_sim import SimEnv
-
         return SimEnv(self)
 
     def snapshot(self, env: gym.Env) -> StateRecord:

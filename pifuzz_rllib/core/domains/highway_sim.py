@@ -45,6 +45,7 @@ from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import RoadObject
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, StateRecord, rng_record
+from pifuzz_rllib.core.domains.traffic import TrafficDomain
 
 IDM_CLS = f"{IDMVehicle.__module__}.{IDMVehicle.__qualname__}"
 MDP_CLS = f"{MDPVehicle.__module__}.{MDPVehicle.__qualname__}"
@@ -898,8 +899,6 @@ class SimEnv(gym.Env):
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), {}
 
     def render(self) -> Any:
-        from pifuzz_rllib.core.domains.traffic import TrafficDomain
-
         if self._drawn is None:
             self._drawn = self.domain.reference_env()
         TrafficDomain._restore(self.domain, self._drawn, self.sim.snapshot(0))
