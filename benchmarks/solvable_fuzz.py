@@ -1,7 +1,7 @@
 """Solvable pools on lunar-lander: the plain search against the solvable one (``fuzz.search``), on the same seed.
 
     python benchmarks/solvable_fuzz.py [--pairs 1000] [--workers 2] [--seconds 900] [--milestones 200 1000]
-        [--searches plain solvable] [--unfiltered] [--seed 0] [--out-dir DIR]
+        [--at 180 900] [--searches plain solvable] [--unfiltered] [--seed 0] [--out-dir DIR]
 
 Each search fuzzes ``configs/lunar-lander.yaml`` with ``--solvable-by pifuzz_rllib.examples.heuristics:lunar_lander``
 (3 runs per state, as ``pifuzz fuzz`` does) for ``--pairs`` pairs or ``--seconds`` seconds, whichever comes first,
@@ -12,7 +12,8 @@ search without the filter. For every pool it reports:
   by a plain Gymnasium loop here (not the fuzzer's filter, nor the oracle's runner) on 5 run seeds that the
   fuzzer's filter never used: restore s with the seed, step the heuristic until the episode ends, and count a
   landing when the last reward is LunarLander's +100 for coming to rest;
-- pairs per second over the fuzz, and the time to each of ``--milestones`` pairs (as the pairs are taken).
+- pairs per second over the fuzz, the time to each of ``--milestones`` pairs (as the pairs are taken), and the pairs
+  taken by each of ``--at`` seconds.
 
 It prints one row per search (a Markdown table) and the load average; ``--json PATH`` also writes them, with the
 commit, machine and command.
@@ -130,6 +131,7 @@ def measure(search: str, args: argparse.Namespace, filtered: bool = True) -> dic
         "pairs_per_s": len(pool) / seconds,
         "solvable": sum(landed) / max(1, len(landed)),
         "to_pairs": {m: stamps[m - 1] if len(stamps) >= m else None for m in args.milestones},
+        "pairs_at": {t: sum(1 for stamp in stamps if stamp <= t) for t in args.at},
         "candidates": c["iterations"],
         "not_solvable": c["not_solvable"],
         "env_steps": c["env_steps"] + c["solvable_env_steps"],
@@ -142,6 +144,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seconds", type=float, default=900.0, help="time budget of each search")
     ap.add_argument("--milestones", type=int, nargs="+", default=[200, 1000], help="report the time to these pairs")
+    ap.add_argument("--at", type=float, nargs="*", default=[], help="report the pairs taken by these seconds")
     ap.add_argument("--searches", nargs="+", default=["plain", "solvable"], choices=["plain", "solvable"])
     ap.add_argument("--unfiltered", action="store_true", help="also π-fuzz's plain search without the filter")
     ap.add_argument("--seed", type=int, default=0)
@@ -167,15 +170,16 @@ def main() -> None:
     print(f"lunar-lander, seed {args.seed}, {args.workers} workers, load before {load[0]:.1f} (1 min)")
     print(
         "| search | pairs (ended by) | seconds | pairs/s | s solvable (1 of 5) | "
-        + " | ".join(f"time to {m}" for m in args.milestones)
-        + " |"
+        + "".join(f"time to {m} | " for m in args.milestones)
+        + "".join(f"pairs by {t:g} s | " for t in args.at).rstrip()
     )
-    print("|---|---|---|---|---|" + "---|" * len(args.milestones))
+    print("|---|---|---|---|---|" + "---|" * (len(args.milestones) + len(args.at)))
     for r in rows:
-        to = " | ".join("-" if r["to_pairs"][m] is None else f"{r['to_pairs'][m]:.0f} s" for m in args.milestones)
+        to = "".join("- | " if r["to_pairs"][m] is None else f"{r['to_pairs'][m]:.0f} s | " for m in args.milestones)
+        at = "".join(f"{r['pairs_at'][t]} | " for t in args.at)
         print(
             f"| {r['search']} | {r['pairs']} ({r['ended_by']}) | {r['seconds']:.0f} | {r['pairs_per_s']:.2f} | "
-            f"{r['solvable']:.0%} | {to} |"
+            f"{r['solvable']:.0%} | {to}{at}".rstrip()
         )
     print(f"load after {os.getloadavg()[0]:.1f} (1 min)")
     write_json(args.json, args=vars(args), load_before=load, load_after=os.getloadavg(), rows=rows)
