@@ -23,22 +23,22 @@ oracle:
   reset_episodes: 20 # episodes from ordinary resets, for the expected reward
 train:
   algorithm: PPO
-  iterations: 40      # L: 20k env steps (HighwayEnv script: 20k)
-  test_frequency: 0.1  # f: a test every L·f = 4 iterations, 10 a run (the paper's 0.02 is for longer runs)
+  iterations: 240     # L: 126k env steps (HighwayEnv script: 20k, at which PPO drives no better than always SLOWER)
+  test_frequency: 0.1  # f: a test every L·f = 24 iterations, 10 a run (the paper's 0.02 is for longer runs)
   alpha: 0.5           # α (paper)
   window: 100          # k: returns of the last k ordinary-start episodes
   starts_batch: 256
   checkpoint_every: 10
   env_runners: 1
-  envs_per_env_runner: 4
+  envs_per_env_runner: 16  # one batched simulator of 16 envs a runner (sim: batched)
   model:
     fcnet_hiddens: [256, 256]  # RLlib's default size, stated explicitly
-  hyperparameters:     # HighwayEnv's SB3 PPO script, in RLlib's terms
+  hyperparameters:     # HighwayEnv's SB3 PPO script, in RLlib's terms, but gamma
     train_batch_size_per_learner: 512
     minibatch_size: 64
     num_epochs: 10
     lr: 0.0005
-    gamma: 0.8
+    gamma: 0.95        # the script's 0.8 values a crash at ~5 steps' reward: PPO then peaks at always SLOWER's score
     lambda_: 0.95
     entropy_coeff: 0.0
   pool: null           # none: fuzz one with the fuzz section before training

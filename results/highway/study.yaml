@@ -1,0 +1,49 @@
+domain: highway
+pool: pool.parquet
+pool_sha256: 3bd97afa12d6812e42295a455e37b959e5a013ecf23f05daa4eafa315837a2ef
+pool_command: pifuzz fuzz --config highway --pairs 1000 --seed 0 --out pool.parquet
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
+  and single test files
+verdicts:
+- return
+- return_solved
+- outcome
+intervals: 5
+plan:
+- folder: standard-seed0
+  mode: standard
+  seed: 0
+  verdict: return
+- folder: guided-seed0
+  mode: guided
+  seed: 0
+  verdict: return
+- folder: control-seed0
+  mode: control
+  seed: 0
+  verdict: return
+- folder: standard-seed1
+  mode: standard
+  seed: 1
+  verdict: return
+- folder: guided-seed1
+  mode: guided
+  seed: 1
+  verdict: return
+- folder: control-seed1
+  mode: control
+  seed: 1
+  verdict: return
+- folder: standard-seed2
+  mode: standard
+  seed: 2
+  verdict: return
+- folder: guided-seed2
+  mode: guided
+  seed: 2
+  verdict: return
+- folder: control-seed2
+  mode: control
+  seed: 2
+  verdict: return
+runs: []
