@@ -78,10 +78,13 @@ class PlannedRun(pydantic.BaseModel):
 
 
 class Study(pydantic.BaseModel):
-    """``results/<domain>/study.yaml``."""
+    """``results/<name>/study.yaml``: the name is the domain's unless ``name`` says otherwise (a second study of a
+    domain, on another pool); it names the study's generated blocks, values and figures."""
 
     model_config = pydantic.ConfigDict(extra="forbid")
     domain: str
+    name: str | None = None  # default: the domain
+    pooled: bool = True  # counted in the across-domains line (at most one study per domain)
     pool: str  # the pool's file, beside study.yaml
     pool_sha256: str
     pool_command: str
@@ -91,6 +94,11 @@ class Study(pydantic.BaseModel):
     reward_range: tuple[float, float] | None = None
     plan: list[PlannedRun] = pydantic.Field(default_factory=list)
     runs: list[StudyRun] = pydantic.Field(default_factory=list)
+
+    @property
+    def key(self) -> str:
+        """The study's name in RESULTS.md, its figures and its work folders."""
+        return self.name or self.domain
 
     @pydantic.model_validator(mode="after")
     def _folders_unique(self) -> Study:
@@ -435,7 +443,7 @@ def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
         planned = {a: sum(p.mode == a for p in study.plan) for a in arms}
         counts = " / ".join(f"{len(groups.get(a, []))}" + (f" of {planned[a]}" if planned[a] else "") for a in arms)
         paired = paired_by_seed(runs, [verdict])
-        cells = [study.domain, verdict, counts]
+        cells = [study.key, verdict, counts]
         cells += [mean_sd(returns[a]) for a in arms] + [mean_sd(bugs[a]) for a in arms]
         cells += [comparison(bugs["guided"], bugs[a]) for a in ("standard", "control")]
         cells += [
@@ -449,7 +457,9 @@ def summary_table(found: list[tuple[Study, list[RunSummary]]]) -> str:
 def pooled_line(found: list[tuple[Study, list[RunSummary]]]) -> str:
     """One line across the domains: per domain, Hedges' g of guided − standard and of guided − control on the final
     bugs (each study's own verdict) with its standard error, and their DerSimonian-Laird random-effects pool with its
-    95% CI. A domain without 2 runs of each arm, or whose final bugs vary in neither arm, is left out, and named."""
+    95% CI. A domain without 2 runs of each arm, or whose final bugs vary in neither arm, is left out, and named.
+    Only studies with ``pooled`` count: one a domain."""
+    found = [(study, runs) for study, runs in found if study.pooled]
     parts = []
     for other in ("standard", "control"):
         kept: list[tuple[str, float, float]] = []
@@ -459,9 +469,9 @@ def pooled_line(found: list[tuple[Study, list[RunSummary]]]) -> str:
             bugs = {m: [float(final(r, verdict)[1]) for r in groups.get(m, [])] for m in ("guided", other)}
             g, v = hedges_g(bugs["guided"], bugs[other])
             if math.isfinite(g):
-                kept.append((study.domain, g, v))
+                kept.append((study.key, g, v))
             else:
-                left_out.append(study.domain)
+                left_out.append(study.key)
         if kept:
             theta, low, high, tau2 = dersimonian_laird([g for _, g, _ in kept], [v for _, _, v in kept])
             each = ", ".join(f"{name} {g:+.2f} (SE {math.sqrt(v):.2f})" for name, g, v in kept)
@@ -485,11 +495,11 @@ def blocks(study: Study, runs: list[RunSummary]) -> dict[str, str]:
     """Every generated block of one domain, by name (each a placeholder line while no run has finished)."""
     if not runs:
         names = ["runs", "final", "paired", *(f"intervals-{v}" for v in study.verdicts)]
-        return {f"{study.domain}/{n}": "*No run of this study has finished yet.*" for n in names}
-    out = {f"{study.domain}/runs": runs_table(study, runs), f"{study.domain}/final": final_table(runs, study.verdicts)}
-    out[f"{study.domain}/paired"] = paired_table(runs, study.verdicts)
+        return {f"{study.key}/{n}": "*No run of this study has finished yet.*" for n in names}
+    out = {f"{study.key}/runs": runs_table(study, runs), f"{study.key}/final": final_table(runs, study.verdicts)}
+    out[f"{study.key}/paired"] = paired_table(runs, study.verdicts)
     for v in study.verdicts:
-        out[f"{study.domain}/intervals-{v}"] = intervals_table(study, runs, v)
+        out[f"{study.key}/intervals-{v}"] = intervals_table(study, runs, v)
     return out
 
 
@@ -518,8 +528,8 @@ def fix_rate_data(study: Study, runs: list[RunSummary]) -> dict:
 
 def figures(study: Study, runs: list[RunSummary]) -> dict[str, dict]:
     """The data of each figure of one domain, by the figure's file name without its suffix."""
-    out = {f"{study.domain}-{v}": intervals_data(study, runs, v) for v in study.verdicts}
-    out[f"{study.domain}-fix-rate"] = fix_rate_data(study, runs)
+    out = {f"{study.key}-{v}": intervals_data(study, runs, v) for v in study.verdicts}
+    out[f"{study.key}-fix-rate"] = fix_rate_data(study, runs)
     return out
 
 
@@ -591,9 +601,9 @@ def save(fig: Figure, path: Path) -> None:
 def draw(study: Study, name: str, data: dict, folder: Path) -> None:
     """The figure ``name`` of ``study`` from its data, as ``folder/name.png``."""
     if name.endswith("-fix-rate"):
-        plot_fix_rates(study.domain, study.verdicts, data, folder / f"{name}.png")
+        plot_fix_rates(study.key, study.verdicts, data, folder / f"{name}.png")
     else:
-        plot_intervals(study.domain, name.removeprefix(f"{study.domain}-"), data, folder / f"{name}.png")
+        plot_intervals(study.key, name.removeprefix(f"{study.key}-"), data, folder / f"{name}.png")
 
 
 # -- values stated in the prose ------------------------------------------------------------
@@ -617,14 +627,14 @@ def facts(study: Study, runs: list[RunSummary]) -> dict[str, str]:
     bugs under the study's own verdict and the seeds in which guided has fewer (``k of n``)."""
     tests = [t for r in runs for t in r.bug_ids]
     differ = sum(set(t["return"]) != set(t["return_solved"]) for t in tests)
-    out = {f"{study.domain}/tests": str(len(tests)), f"{study.domain}/return-differs-from-return_solved": str(differ)}
+    out = {f"{study.key}/tests": str(len(tests)), f"{study.key}/return-differs-from-return_solved": str(differ)}
     verdict = study.verdicts[0]
     for other, by_q in paired_by_seed(runs, [verdict]).items():
         diffs = list(by_q[f"final bugs ({verdict})"].values())
-        out[f"{study.domain}/paired/guided-{other}/final-bugs"] = paired_comparison(diffs)
-        out[f"{study.domain}/paired/guided-{other}/fewer"] = fewer(diffs)
+        out[f"{study.key}/paired/guided-{other}/final-bugs"] = paired_comparison(diffs)
+        out[f"{study.key}/paired/guided-{other}/fewer"] = fewer(diffs)
     for mode, group in by_mode(runs).items():
-        k = f"{study.domain}/{mode}"
+        k = f"{study.key}/{mode}"
         out[f"{k}/runs"] = str(len(group))
         out[f"{k}/final-return"] = mean_sd([r.rewards[-1] for r in group if r.rewards])
         out[f"{k}/final-success"] = span([100 * r.successes[-1] for r in group if r.successes], ".0f") + "%"
@@ -661,6 +671,11 @@ def regenerate(results: Path, check: bool = False) -> list[str]:
     doc = results / "RESULTS.md"
     text = doc.read_text() if doc.exists() else ""
     found = [load_study(folder) for folder in studies(results)]
+    if twice([study.key for study, _ in found]):
+        raise PifuzzError(f"{results}: two studies named {twice([s.key for s, _ in found])}: give one a `name`")
+    if twice([study.domain for study, _ in found if study.pooled]):
+        several = twice([s.domain for s, _ in found if s.pooled])
+        raise PifuzzError(f"{results}: more than one pooled study of {several}: set `pooled: false` on all but one")
     fresh: dict[str, str] = {"summary": summary_table(found), "pooled": pooled_line(found)}
     values: dict[str, str] = {}
     drawn: dict[str, tuple[Study, dict]] = {}

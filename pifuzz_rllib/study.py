@@ -116,7 +116,7 @@ def status(study_path: Path, work: Path | None = None) -> list[RunState]:
 
 
 def default_work(study: Study) -> Path:
-    return Path("runs") / "study" / study.domain
+    return Path("runs") / "study" / study.key
 
 
 def pool_of(study_dir: Path, study: Study) -> Path:
@@ -413,7 +413,7 @@ class StudyRunner:
         return read_study(self.study_path)[1]
 
     def _git_commit(self, planned: PlannedRun, results: Path) -> None:
-        message = f"results/{self.study.domain}: {planned.folder} finished ({planned.mode}, seed {planned.seed})"
+        message = f"results/{self.study.key}: {planned.folder} finished ({planned.mode}, seed {planned.seed})"
         self._commit_results(message)
 
     def _commit_results(self, message: str) -> None:
@@ -449,7 +449,7 @@ ROWS = "(rows)"
 
 
 def default_reproduce_work(study: Study) -> Path:
-    return Path("runs") / "reproduce" / study.domain
+    return Path("runs") / "reproduce" / study.key
 
 
 def rerun_command(command: str, pool: str, out: str) -> list[str]:
@@ -651,4 +651,4 @@ class Reproducer(StudyRunner):
         self._regenerate()
         if self.commit:
             verdict = "equal" if found is None else "differs"
-            self._commit_results(f"results/{self.study.domain}: {job.folder} reproduced at {self.code} ({verdict})")
+            self._commit_results(f"results/{self.study.key}: {job.folder} reproduced at {self.code} ({verdict})")

@@ -4,6 +4,7 @@ regenerated from the run logs, which `pifuzz results --check` holds it to."""
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from test_report import write_run
 
 from pifuzz_rllib.cli import EXIT_BAD_INPUT, main
 from pifuzz_rllib.core.config import load_config
+from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.results import TestRecord, write_log
 from pifuzz_rllib.report import summarise
 from pifuzz_rllib.results import (
@@ -398,3 +400,37 @@ def test_a_resumed_or_reproduced_run_says_so_in_the_runs_table(tmp_path):
     assert lines[4].endswith("| abc1234 |  |")
     assert lines[-2].startswith("*resumed*: ") and "not of an uninterrupted one" in lines[-2]
     assert lines[-1].startswith("*reproduced*: ")
+
+
+def second_study(results, name: str | None, pooled: bool) -> None:
+    """A copy of ``results``' lunar-lander study in another folder, with its own ``name`` and ``pooled``."""
+    import shutil
+
+    shutil.copytree(results / "lunar-lander", results / "lunar-second")
+    path = results / "lunar-second" / "study.yaml"
+    raw = yaml.safe_load(path.read_text()) | {"pooled": pooled} | ({"name": name} if name else {})
+    path.write_text(yaml.safe_dump(raw))
+
+
+def test_a_second_study_of_a_domain_gets_its_own_blocks_and_values_by_its_name(tmp_path):
+    results = study(tmp_path, RUNS)
+    second_study(results, "lunar-second", pooled=False)
+    regenerate(results)
+    text = (results / "RESULTS.md").read_text()
+    for key in ("lunar-lander", "lunar-second"):
+        assert f"<!-- generated: {key}/final -->" in text
+        assert (results / "figures" / f"{key}-return.png").exists()
+    assert "| lunar-second | return | 2 / 2 / 0 |" in text
+    assert "over 1 domain(s) (lunar-lander " in text  # the unpooled study stays out of the across-domains line
+    assert regenerate(results, check=True) == []
+
+
+@pytest.mark.parametrize(
+    "name, pooled, says",
+    [(None, False, "two studies named ['lunar-lander']"), ("lunar-second", True, "more than one pooled study")],
+)
+def test_two_studies_that_would_share_a_name_or_the_pooled_line_are_refused(tmp_path, name, pooled, says):
+    results = study(tmp_path, RUNS)
+    second_study(results, name, pooled)
+    with pytest.raises(PifuzzError, match=re.escape(says)):
+        regenerate(results)
