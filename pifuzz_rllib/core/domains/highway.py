@@ -32,16 +32,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
-import gymnasium as gym
-import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
-from pifuzz_rllib.core.domains.base import StateRecord
-from pifuzz_rllib.core.domains.highway_sim import HighwaySim, SimEnv
+from pifuzz_rllib.core.domains.highway_sim import HighwaySim
 from pifuzz_rllib.core.domains.traffic import TrafficDomain
-
-SIMS = ("highway-env", "batched")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,44 +49,12 @@ class Highway(TrafficDomain):
 
     sim: str = "batched"  # equal to highway-env bit for bit (tests/test_highway_sim.py); "highway-env": the reference
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.sim not in SIMS:
-            raise ValueError(f"sim must be one of {', '.join(SIMS)}, got {self.sim!r}")
-
-    def batched(self) -> bool:
-        return self.sim == "batched"
-
     def batch(self, size: int) -> Any:
         if not self.batched():
             return None
         env = self.reference_env()
         env.reset(seed=0)
         return HighwaySim(env, size)
-
-    # With sim: batched, make_env's env is one slot of the simulator (SimEnv): the fuzzer, check-domain, score
-    # and replay step it as they step highway-env's.
-    def make_env(self) -> gym.Env:
-        if not self.batched():
-            return self.reference_env()
-        return SimEnv(self)
-
-    def snapshot(self, env: gym.Env) -> StateRecord:
-        return env.sim.snapshot(0) if hasattr(env, "sim") else super().snapshot(env)
-
-    def _restore(self, env: gym.Env, state: StateRecord) -> Any:
-        return env.sim.restore(0, state) if hasattr(env, "sim") else super()._restore(env, state)
-
-    def reseed(self, env: gym.Env, seed: int) -> None:
-        if hasattr(env, "sim"):
-            env.sim.reseed(0, seed)
-        else:
-            super().reseed(env, seed)
-
-    def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
-        if hasattr(env, "sim"):
-            return env.sim.outcomes([0], np.array([terminated]))[0]
-        return super().outcome(env, reward, terminated, truncated, info)
 
 
 DOMAIN = Highway

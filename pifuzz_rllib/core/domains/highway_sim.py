@@ -32,9 +32,8 @@ from __future__ import annotations
 
 import dataclasses
 import types
-from typing import Any
+from typing import Any, ClassVar
 
-import gymnasium as gym
 import numpy as np
 from highway_env import utils
 from highway_env.envs.common.action import DiscreteMetaAction
@@ -45,7 +44,6 @@ from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import RoadObject
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, StateRecord, rng_record
-from pifuzz_rllib.core.domains.traffic import TrafficDomain
 
 IDM_CLS = f"{IDMVehicle.__module__}.{IDMVehicle.__qualname__}"
 MDP_CLS = f"{MDPVehicle.__module__}.{MDPVehicle.__qualname__}"
@@ -184,33 +182,40 @@ class Traffic:
     time: np.ndarray  # (B,) float64
     steps: np.ndarray  # (B,) int64
 
+    #: field kinds: per-vehicle bools and ints (the rest float64), per-env fields ((B,) or (B, S)), and the
+    #: fields with a third axis of ``depth`` (a subclass's per-vehicle lists)
+    BOOLS: ClassVar[frozenset[str]] = frozenset(
+        {"alive", "crashed", "hit", "has_impact", "check", "collidable", "solid", "idm", "lane_change"}
+    )
+    INTS: ClassVar[frozenset[str]] = frozenset({"lane", "target_lane", "ego", "speed_index", "steps"})
+    PER_ENV: ClassVar[frozenset[str]] = frozenset({"ego", "speed_index", "time", "steps"})
+    DEEP: ClassVar[frozenset[str]] = frozenset()
+
     @classmethod
-    def empty(cls, b: int, v: int, speeds: int = 3) -> Traffic:
+    def empty(cls, b: int, v: int, speeds: int = 3, depth: int = 1) -> Traffic:
         f = {}
         for field in dataclasses.fields(cls):
-            if field.name in ("ego", "speed_index", "steps"):
-                f[field.name] = np.zeros(b, dtype=np.int64)
-            elif field.name == "time":
-                f[field.name] = np.zeros(b)
-            elif field.name == "target_speeds":
-                f[field.name] = np.zeros((b, speeds))
-            elif field.name in ("lane", "target_lane"):
-                f[field.name] = np.zeros((b, v), dtype=np.int64)
-            elif field.name in _BOOLS:
-                f[field.name] = np.zeros((b, v), dtype=bool)
+            name = field.name
+            dtype = bool if name in cls.BOOLS else np.int64 if name in cls.INTS else np.float64
+            if name == "target_speeds":
+                shape: tuple[int, ...] = (b, speeds)
+            elif name in cls.PER_ENV:
+                shape = (b,)
             else:
-                f[field.name] = np.zeros((b, v))
+                shape = (b, v, depth) if name in cls.DEEP else (b, v)
+            f[name] = np.zeros(shape, dtype=dtype)
         return cls(**f)
 
+    def per_vehicle(self) -> dict[str, np.ndarray]:
+        """The (B, V[, depth]) arrays, by name."""
+        return {k: a for k, a in vars(self).items() if k not in self.PER_ENV and k != "target_speeds"}
+
     def take(self, rows: np.ndarray) -> Traffic:
-        return Traffic(**{k: a[rows] for k, a in vars(self).items()})
+        return type(self)(**{k: a[rows] for k, a in vars(self).items()})
 
     def put(self, rows: np.ndarray, sub: Traffic) -> None:
         for k, a in vars(self).items():
             a[rows] = getattr(sub, k)
-
-
-_BOOLS = {"alive", "crashed", "hit", "has_impact", "check", "collidable", "solid", "idm", "lane_change"}
 
 
 # -- highway-env's functions, element-wise ----------------------------------------------------------------------
@@ -303,21 +308,13 @@ class Frame:
 
     def desired_gap(self, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
         """``IDMVehicle.desired_gap(ego, front)`` (projected), from rows of ``props``."""
-        c = self.p.idm
-        ab = -c["COMFORT_ACC_MAX"] * c["COMFORT_ACC_MIN"]
-        dv = (ego[..., VX] - front[..., VX]) * ego[..., COS] + (ego[..., VY] - front[..., VY]) * ego[..., SIN]
-        s = ego[..., SPEED]
-        return c["DISTANCE_WANTED"] + s * c["TIME_WANTED"] + s * dv / (2 * np.sqrt(ab))
+        return desired_gap(self.p.idm, ego, front)
 
     def acceleration(self, env: np.ndarray, delta: np.ndarray, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
         """``IDMVehicle.acceleration(ego_vehicle=ego, front_vehicle=front)`` of a vehicle with exponent ``delta``."""
-        cmax = self.p.idm["COMFORT_ACC_MAX"]
         e = self.props[env, np.maximum(ego, 0)]
         f = self.props[env, np.maximum(front, 0)]
-        ratio = py_max(e[..., SPEED], 0) / np.abs(not_zero(e[..., TARGET]))
-        acc = cmax * (1 - np.power(ratio, delta))
-        d = f[..., X] - e[..., X]
-        acc = np.where(front >= 0, acc - cmax * np.power(self.desired_gap(e, f) / not_zero(d), 2), acc)
+        acc = idm_acceleration(self.p.idm, delta, e, f, f[..., X] - e[..., X], front >= 0)
         return np.where(ego >= 0, acc, 0.0)
 
     def mobil(self, env: np.ndarray, me: np.ndarray, lane: np.ndarray) -> np.ndarray:
@@ -337,15 +334,40 @@ class Frame:
 
     def steering(self, lane: np.ndarray) -> np.ndarray:
         """``ControlledVehicle.steering_control(lane)`` of every vehicle, clipped as ``act`` clips it."""
-        t, c = self.t, self.p.ctrl
-        lat = t.y - lane * AbstractLane.DEFAULT_WIDTH
-        lateral_speed_command = -c["KP_LATERAL"] * lat
-        heading_command = np.arcsin(np.clip(lateral_speed_command / not_zero(t.speed), -1, 1))
-        heading_ref = 0.0 + np.clip(heading_command, -np.pi / 4, np.pi / 4)
-        heading_rate_command = c["KP_HEADING"] * wrap_to_pi(heading_ref - t.heading)
-        slip_angle = np.arcsin(np.clip(c["LENGTH"] / 2 / not_zero(t.speed) * heading_rate_command, -1, 1))
-        steering = np.clip(np.arctan(2 * np.tan(slip_angle)), -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
-        return np.clip(steering, -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
+        t = self.t
+        return steering_control(self.p.ctrl, t.y - lane * AbstractLane.DEFAULT_WIDTH, t.speed, t.heading, 0.0)
+
+
+def desired_gap(c: dict[str, float], ego: np.ndarray, front: np.ndarray) -> np.ndarray:
+    """``IDMVehicle.desired_gap(ego, front)`` (projected), from rows of a ``Frame.props``-like array."""
+    ab = -c["COMFORT_ACC_MAX"] * c["COMFORT_ACC_MIN"]
+    dv = (ego[..., VX] - front[..., VX]) * ego[..., COS] + (ego[..., VY] - front[..., VY]) * ego[..., SIN]
+    s = ego[..., SPEED]
+    return c["DISTANCE_WANTED"] + s * c["TIME_WANTED"] + s * dv / (2 * np.sqrt(ab))
+
+
+def idm_acceleration(
+    c: dict[str, float], delta: np.ndarray, ego: np.ndarray, front: np.ndarray, d: np.ndarray, has_front: np.ndarray
+) -> np.ndarray:
+    """``IDMVehicle.acceleration``: ``ego`` behind ``front`` (where ``has_front``) at lane distance ``d``."""
+    cmax = c["COMFORT_ACC_MAX"]
+    ratio = py_max(ego[..., SPEED], 0) / np.abs(not_zero(ego[..., TARGET]))
+    acc = cmax * (1 - np.power(ratio, delta))
+    return np.where(has_front, acc - cmax * np.power(desired_gap(c, ego, front) / not_zero(d), 2), acc)
+
+
+def steering_control(
+    c: dict[str, float], lateral: np.ndarray, speed: np.ndarray, heading: np.ndarray, future_heading: Any
+) -> np.ndarray:
+    """``ControlledVehicle.steering_control`` from the lateral offset on the target lane and the lane's heading
+    ``TAU_PURSUIT`` ahead, clipped as ``act`` clips it."""
+    lateral_speed_command = -c["KP_LATERAL"] * lateral
+    heading_command = np.arcsin(np.clip(lateral_speed_command / not_zero(speed), -1, 1))
+    heading_ref = future_heading + np.clip(heading_command, -np.pi / 4, np.pi / 4)
+    heading_rate_command = c["KP_HEADING"] * wrap_to_pi(heading_ref - heading)
+    slip_angle = np.arcsin(np.clip(c["LENGTH"] / 2 / not_zero(speed) * heading_rate_command, -1, 1))
+    steering = np.clip(np.arctan(2 * np.tan(slip_angle)), -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
+    return np.clip(steering, -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
 
 
 def speed_to_index(speed: np.ndarray, speeds: np.ndarray) -> np.ndarray:
@@ -440,7 +462,12 @@ def act(t: Traffic, p: Params) -> None:
 
 def move(t: Traffic, p: Params) -> None:
     """``Vehicle.step`` (with ``IDMVehicle``'s timer) of every vehicle, then ``on_state_update``'s lane."""
-    c, dt = p.ctrl, p.dt
+    integrate(t, p.ctrl, p.dt)
+    t.lane = np.where(t.alive, closest_lane(t.x, t.y, t.heading, p.lanes), t.lane)
+
+
+def integrate(t: Traffic, c: dict[str, float], dt: float) -> None:
+    """``Vehicle.step`` (with ``IDMVehicle``'s timer) of every vehicle, up to ``on_state_update``."""
     t.timer = np.where(t.alive & t.idm, t.timer + dt, t.timer)
     steer = np.where(t.crashed, 0.0, t.steer)
     accel = np.where(t.crashed, -1.0 * t.speed, t.accel)
@@ -463,7 +490,6 @@ def move(t: Traffic, p: Params) -> None:
     t.steer, t.accel = np.where(a, steer, t.steer), np.where(a, accel, t.accel)
     t.crashed = np.where(a, crashed, t.crashed)
     t.has_impact = t.has_impact & ~a
-    t.lane = np.where(a, closest_lane(t.x, t.y, t.heading, p.lanes), t.lane)
 
 
 def _polygon_object(x: float, y: float, heading: float, speed: float) -> Any:
@@ -730,7 +756,33 @@ def reset_state(config: dict[str, Any], target_speeds: np.ndarray, seed: int | N
     }
 
 
-class HighwaySim:
+def grown(t: Traffic, vehicles: int, depth: int = 1) -> Traffic:
+    """``t`` with room for ``vehicles`` vehicles (and lists of ``depth``) in each env, padded with empty slots."""
+    b, v = t.x.shape
+    bigger = type(t).empty(b, vehicles, t.target_speeds.shape[1], depth)
+    per_vehicle = t.per_vehicle()
+    for k, a in vars(t).items():
+        dst = getattr(bigger, k)
+        if k in per_vehicle:
+            dst[(slice(None), slice(0, v)) + tuple(slice(0, n) for n in a.shape[2:])] = a
+        else:
+            dst[...] = a
+    return bigger
+
+
+class Slots:
+    """What a batched simulator's slots share: ``restore`` is ``load``, ``reseed``, ``observe``."""
+
+    def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray:
+        """``Domain.restore`` into ``slot``: the state of ``state``, its RNG reseeded with ``seed`` (snapshots carry
+        it); its observation, flat."""
+        self.load(slot, state)
+        if seed is not None:
+            self.reseed(slot, seed)
+        return self.observe([slot])[0]
+
+
+class HighwaySim(Slots):
     """``size`` highway envs stepped together; each slot holds one env's state, loaded from a record.
 
     ``env`` is a ``highway`` domain env (reset at least once): the simulator reads its config, action and
@@ -750,14 +802,7 @@ class HighwaySim:
         b, v = self.t.x.shape
         if vehicles <= v:
             return
-        bigger = Traffic.empty(b, vehicles, self.t.target_speeds.shape[1])
-        for k, a in vars(self.t).items():
-            dst = getattr(bigger, k)
-            if a.ndim == 2 and k != "target_speeds":
-                dst[:, :v] = a
-            else:
-                dst[...] = a
-        self.t = bigger
+        self.t = grown(self.t, vehicles)
 
     def load(self, slot: int, state: StateRecord) -> None:
         """Put the state of record ``state`` into ``slot`` (``ValueError`` if it is outside the simulated scope)."""
@@ -772,9 +817,8 @@ class HighwaySim:
         speeds = np.asarray(vehicles[ego]["target_speeds"], dtype=np.float64)
         if speeds.shape != t.target_speeds.shape[1:]:
             raise ValueError(f"the ego's target speeds {speeds.tolist()} are not {t.target_speeds.shape[1]} values")
-        for name, a in vars(t).items():
-            if a.ndim == 2 and name != "target_speeds":
-                a[slot] = False if a.dtype == bool else 0
+        for a in t.per_vehicle().values():
+            a[slot] = 0
         col = np.arange(n)
         t.alive[slot, col] = True
         t.x[slot, col] = [float(v["position"][0]) for v in vehicles]
@@ -848,14 +892,6 @@ class HighwaySim:
         """``TrafficDomain.reseed``: a fresh RNG for ``slot`` (highway's steps draw none; records carry it)."""
         self.records[slot] = {**self.records[slot], "rng": rng_record(np.random.default_rng(seed))}
 
-    def restore(self, slot: int, state: StateRecord, seed: int | None = None) -> np.ndarray:
-        """``Domain.restore`` into ``slot``: the state of ``state``, its RNG reseeded with ``seed`` (highway's steps
-        draw nothing from it; snapshots carry it); its observation, flat."""
-        self.load(slot, state)
-        if seed is not None:
-            self.reseed(slot, seed)
-        return self.observe([slot])[0]
-
     def step(self, slots: Any, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``env.step(actions[k])`` of every ``slots[k]``, in one call: flat observations, rewards, terminated,
         truncated."""
@@ -877,30 +913,3 @@ class HighwaySim:
         slots = np.asarray(slots, dtype=np.int64)
         with np.errstate(all="ignore"):
             return observe(self.t.take(slots), self.params).reshape(len(slots), -1)
-
-
-class SimEnv(gym.Env):
-    """One env on a one-slot ``HighwaySim``, as a gymnasium ``Env``: the highway domain's ``make_env`` with
-    ``sim: batched``. Its steps, observations and records are highway-env's; ``render`` draws the current state
-    with highway-env (restored into the domain's reference env)."""
-
-    def __init__(self, domain: Any):
-        self.domain, self.sim = domain, domain.batch(1)
-        self.observation_space, self.action_space = self.sim.observation_space, self.sim.action_space
-        self.render_mode: str | None = None
-        self._drawn: Any = None
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        return self.sim.reset(0, seed), {}
-
-    def step(self, action: Any):
-        obs, reward, terminated, truncated = self.sim.step(np.array([0]), np.array([int(action)]))
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), {}
-
-    def render(self) -> Any:
-        if self._drawn is None:
-            self._drawn = self.domain.reference_env()
-        TrafficDomain._restore(self.domain, self._drawn, self.sim.snapshot(0))
-        self._drawn.unwrapped.render_mode = self.render_mode
-        return self._drawn.unwrapped.render()

@@ -153,6 +153,9 @@ _ROAD_KNOWN = {
 }
 
 
+SIMS = ("highway-env", "batched")  # a traffic domain's ``sim`` option: the reference, or its batched simulator
+
+
 class FlatObservation(gym.wrappers.FlattenObservation):
     """Kinematics observations are (vehicles, features); the policy sees them flat (float32)."""
 
@@ -298,14 +301,22 @@ class TrafficDomain(Domain):
     def __post_init__(self) -> None:
         if int(self.remove) < 1:
             raise ValueError(f"remove must be at least 1, got {self.remove}")
+        sim = getattr(self, "sim", "highway-env")
+        if sim not in SIMS:
+            raise ValueError(f"sim must be one of {', '.join(SIMS)}, got {sim!r}")
 
     # -- env ---------------------------------------------------------------
     def _config(self) -> dict[str, Any]:
         """Config overrides passed to ``gym.make``."""
         return {}
 
+    def batched(self) -> bool:
+        return getattr(self, "sim", "highway-env") == "batched"
+
+    # With sim: batched, make_env's env is one slot of the simulator (SimEnv): the fuzzer, check-domain, score
+    # and replay step it as they step highway-env's.
     def make_env(self) -> gym.Env:
-        return self.reference_env()
+        return SimEnv(self) if self.batched() else self.reference_env()
 
     def reference_env(self) -> gym.Env:
         """highway-env's own env with the domain's wrappers (``make_env``'s, unless a simulator replaces it)."""
@@ -317,6 +328,8 @@ class TrafficDomain(Domain):
     def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
         """Crashed or left the road / arrived (intersection) or survived the episode (highway) / the
         episode's ``duration`` (intersection)."""
+        if hasattr(env, "sim"):  # a SimEnv
+            return env.sim.outcomes([0], np.array([terminated]))[0]
         u = env.unwrapped
         if any(v.crashed for v in u.controlled_vehicles):
             return FAILURE
@@ -333,6 +346,8 @@ class TrafficDomain(Domain):
 
     # -- snapshot / restore ------------------------------------------------
     def snapshot(self, env: gym.Env) -> StateRecord:
+        if hasattr(env, "sim"):  # a SimEnv
+            return env.sim.snapshot(0)
         u = env.unwrapped
         road = u.road
         if road.np_random is not u._np_random:
@@ -391,6 +406,8 @@ class TrafficDomain(Domain):
         road.np_random = rng
 
     def _restore(self, env: gym.Env, state: StateRecord) -> Any:
+        if hasattr(env, "sim"):  # a SimEnv
+            return env.sim.restore(0, state)
         u = env.unwrapped
         if u.road is None or not was_reset(env):  # build the (static) road network once
             env.reset()
@@ -399,6 +416,9 @@ class TrafficDomain(Domain):
         return wrapped_observation(env, u.observation_type.observe())
 
     def reseed(self, env: gym.Env, seed: int) -> None:
+        if hasattr(env, "sim"):  # a SimEnv
+            env.sim.reseed(0, seed)
+            return
         u = env.unwrapped
         rng = np.random.default_rng(seed)
         u._np_random = rng
@@ -431,6 +451,33 @@ class TrafficDomain(Domain):
         }
 
 
+class SimEnv(gym.Env):
+    """One env on a one-slot batched simulator (``Domain.batch(1)``), as a gymnasium ``Env``: a traffic domain's
+    ``make_env`` with ``sim: batched``. Its steps, observations and records are highway-env's; ``render`` draws
+    the current state with highway-env (restored into the domain's reference env)."""
+
+    def __init__(self, domain: Any):
+        self.domain, self.sim = domain, domain.batch(1)
+        self.observation_space, self.action_space = self.sim.observation_space, self.sim.action_space
+        self.render_mode: str | None = None
+        self._drawn: Any = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return self.sim.reset(0, seed), {}
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated = self.sim.step(np.array([0]), np.array([int(action)]))
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), {}
+
+    def render(self) -> Any:
+        if self._drawn is None:
+            self._drawn = self.domain.reference_env()
+        TrafficDomain._restore(self.domain, self._drawn, self.sim.snapshot(0))
+        self._drawn.unwrapped.render_mode = self.render_mode
+        return self._drawn.unwrapped.render()
+
+
 _SCRATCH: dict[Any, Any] = {}
 
 
@@ -442,4 +489,4 @@ def _scratch(d: TrafficDomain) -> Any:
     return _SCRATCH[key]
 
 
-__all__ = ["TRAFFIC_STATE_TYPE", "VEHICLE_TYPE", "FlatObservation", "TrafficDomain"]
+__all__ = ["SIMS", "TRAFFIC_STATE_TYPE", "VEHICLE_TYPE", "FlatObservation", "SimEnv", "TrafficDomain"]
