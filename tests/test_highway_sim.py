@@ -11,52 +11,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pyarrow as pa
 import pytest
+import traffic_checks
+from traffic_checks import plain
 
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.domains.highway_sim import HighwaySim, reset_state
-from pifuzz_rllib.core.domains.traffic import TRAFFIC_STATE_TYPE
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings
 from pifuzz_rllib.examples.heuristics import highway as careful
 from pifuzz_rllib.io.files import check_domain
 
 
-def plain(state: dict) -> dict:
-    """A state record as plain Python values (the Arrow round trip), comparable with ``==``."""
-    return pa.array([state], type=TRAFFIC_STATE_TYPE).to_pylist()[0]
-
-
 def side_by_side(states: list[dict], actions, steps: int) -> int:
-    """Step highway-env and the simulator (all states at once) ``steps`` times or to the episode's end, and
-    assert every step equal; return the steps compared. ``actions(obs batch, k) -> actions``."""
     d = domains.get("highway", sim="highway-env")
-    refs = [d.make_env() for _ in states]
-    sim = HighwaySim(_reset(d.make_env()), len(states))
-    obs = []
-    for k, (env, s) in enumerate(zip(refs, states)):
-        o_ref = d.restore(env, s)
-        o_sim = sim.restore(k, s)
-        assert np.array_equal(o_ref, o_sim)
-        obs.append(o_ref)
-    live, compared = list(range(len(states))), 0
-    for step in range(steps):
-        acts = np.asarray(actions(np.stack([obs[k] for k in live]), step))
-        o_sim, r_sim, te_sim, tr_sim = sim.step(np.array(live), acts)
-        still = []
-        for j, k in enumerate(live):
-            o, r, te, tr, _ = refs[k].step(int(acts[j]))
-            assert np.array_equal(o, o_sim[j]), f"state {k}, step {step}: observation"
-            assert (r, te, tr) == (r_sim[j], te_sim[j], tr_sim[j]), f"state {k}, step {step}: reward/end"
-            assert plain(d.snapshot(refs[k])) == plain(sim.snapshot(k)), f"state {k}, step {step}: state"
-            compared += 1
-            obs[k] = o
-            if not (te or tr):
-                still.append(k)
-        live = still
-        if not live:
-            break
-    return compared
+    return traffic_checks.side_by_side(d, HighwaySim(_reset(d.make_env()), len(states)), states, actions, steps)
 
 
 def _reset(env):
@@ -65,29 +33,11 @@ def _reset(env):
 
 
 def reset_states(seeds) -> list[dict]:
-    d = domains.get("highway", sim="highway-env")
-    env = d.make_env()
-    out = []
-    for seed in seeds:
-        env.reset(seed=seed)
-        out.append(d.snapshot(env))
-    return out
+    return traffic_checks.reset_states(domains.get("highway", sim="highway-env"), seeds)
 
 
 def walked_states(seeds, relax: bool) -> list[dict]:
-    """States a few random steps into an episode, as the fuzzer reaches them (relaxed: as s' of a pair)."""
-    d = domains.get("highway", sim="highway-env")
-    env = d.make_env()
-    out = []
-    for seed in seeds:
-        rng = np.random.default_rng(seed)
-        env.reset(seed=seed)
-        for _ in range(int(rng.integers(1, 6))):
-            if any(env.step(int(rng.integers(5)))[2:4]):
-                env.reset(seed=seed + 1000)
-        s = d.snapshot(env)
-        out.append(d.relax(s, rng) if relax else s)
-    return out
+    return traffic_checks.walked_states(domains.get("highway", sim="highway-env"), seeds, relax)
 
 
 def random_actions(seed: int):

@@ -39,17 +39,24 @@ the RNG is shared, the draws behind them). IDM followers react to a removed
 leader and may accelerate into the ego's path, and ``RegulatedRoad``'s
 yielding is decided pairwise, so a car that used to yield to a removed one
 may now cross.
+
+Simulator (option ``sim``): ``highway-env`` (the default: the reference, one env at a time) or ``batched``
+(``intersection_sim.IntersectionSim``; the oracle and the env runners step their whole batch in one call,
+``make_env`` is one slot of it): the same observations, rewards, crashes and records, bit for bit
+(``tests/test_intersection_sim.py``), so a pool fuzzed with one is tested with the other. ``batched`` covers
+the default observation options only and refuses the others in one line.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from highway_env.envs.intersection_env import IntersectionEnv
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
+from pifuzz_rllib.core.domains.intersection_sim import IntersectionSim
 from pifuzz_rllib.core.domains.traffic import TrafficDomain, class_path
 
 
@@ -66,11 +73,20 @@ class Intersection(TrafficDomain):
     name: ClassVar[str] = "intersection"
     env_id: ClassVar[str] = "intersection-v0"
     vehicle_classes: ClassVar[tuple[type, ...]] = (IntersectionIDMVehicle, MDPVehicle)
+    runtime_options: ClassVar[tuple[str, ...]] = ("sim",)
 
     absolute: bool = True  # Kinematics: others' coordinates absolute (intersection-v0) or ego-relative
     see_behind: bool = False  # Kinematics: also observe vehicles behind the ego in its lane's frame
     observe_intentions: bool = False  # Kinematics: also observe where each vehicle is going (cos_d, sin_d)
     neighbour_vehicles_connected_lanes: bool = False  # traffic sees leaders on the next lane segment (v2)
+    sim: str = "highway-env"  # or "batched": equal bit for bit (tests/test_intersection_sim.py)
+
+    def batch(self, size: int) -> Any:
+        if not self.batched():
+            return None
+        env = self.reference_env()
+        env.reset(seed=0)
+        return IntersectionSim(env, size, self)
 
     def _arrived(self, u) -> bool:
         return all(u.has_arrived(v) for v in u.controlled_vehicles)
