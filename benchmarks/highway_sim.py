@@ -1,6 +1,7 @@
 """highway-env against the batched highway simulator: env steps per second per core, and one oracle test.
 
-    python benchmarks/highway_sim.py [--seconds 10] [--repeats 3] [--pool POOL [--pairs N]] [--json OUT]
+    python benchmarks/highway_sim.py [--domain highway|intersection] [--seconds 10] [--repeats 3]
+        [--pool POOL [--pairs N]] [--json OUT]
 
 Speed. Three ways to step highway (highway-fast-v0's settings, the domain's NumPy Kinematics observation),
 measured in turns (A, B=1, B=64, A, ...) so that all three share the machine's load, in one process, on one
@@ -14,6 +15,11 @@ All three drive the same workload, the oracle's: episodes start at reset states 
 highway-env) and end at a crash or the 30 s limit, and the next episode starts at once; actions come from the
 cautious heuristic ``pifuzz_rllib.examples.heuristics:highway`` with one action in five replaced by a random one,
 so that crashes and lane changes happen. It prints env steps/s of each turn, their ranges, and the ratios.
+
+``--domain intersection``: the same three steppers on the ``intersection`` domain (intersection-v0, its
+RegulatedRoad and spawns; ``intersection_sim``), episodes from the reset states of seeds 0..63 to a crash, the
+arrival or the 13 s limit, FASTER with one action in three random (``--pool`` and ``--equality`` are highway's
+only; ``tests/test_intersection_sim.py`` holds the intersection's equality).
 
 Equality (``--equality E``). E episodes from reset seeds 0..E-1, stepped by highway-env and by the simulator
 side by side with the actions of ``--policy`` (MODULE:FUNCTION, or a checkpoint or run folder: its greedy
@@ -42,14 +48,18 @@ from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, reset_seeds
 from pifuzz_rllib.examples.heuristics import highway as heuristic
 from pifuzz_rllib.io.pool import read_pool
 
+DOMAIN = "highway"  # --domain
+
 
 def actions(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    if DOMAIN == "intersection":  # FASTER, one action in three random
+        return np.where(rng.random(len(obs)) < 1 / 3, rng.integers(3, size=len(obs)), 2)
     a = heuristic(obs)
     return np.where(rng.random(len(a)) < 0.2, rng.integers(5, size=len(a)), a)
 
 
 def highway_env_rate(bank: list[dict], seconds: float) -> float:
-    d = domains.get("highway")
+    d = domains.get(DOMAIN, sim="highway-env")
     env = d.make_env()
     rng, n, k = np.random.default_rng(0), 0, 0
     obs = d.restore(env, bank[k])
@@ -64,10 +74,7 @@ def highway_env_rate(bank: list[dict], seconds: float) -> float:
 
 
 def sim_rate(bank: list[dict], size: int, seconds: float) -> float:
-    d = domains.get("highway")
-    env = d.make_env()
-    env.reset(seed=0)
-    sim = HighwaySim(env, size)
+    sim = domains.get(DOMAIN, sim="batched").batch(size)
     obs = np.stack([sim.restore(k, bank[k % len(bank)]) for k in range(size)])
     slots, rng, n, k = np.arange(size), np.random.default_rng(0), 0, size
     start = time.perf_counter()
@@ -128,7 +135,7 @@ def span(values: list[float]) -> str:
 
 
 def speed(seconds: float, repeats: int) -> dict:
-    d = domains.get("highway")
+    d = domains.get(DOMAIN, sim="highway-env")
     env = d.make_env()
     bank = []
     for seed in range(64):
@@ -183,6 +190,7 @@ def oracle_test(pool_path: str, pairs: int | None, check: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--domain", choices=("highway", "intersection"), default="highway", help="the traffic domain")
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each speed turn")
     ap.add_argument("--repeats", type=int, default=3, help="turns of each stepper")
     ap.add_argument("--pool", help="a highway pool for the oracle test")
@@ -192,6 +200,10 @@ def main() -> None:
     ap.add_argument("--policy", help="the policy of --equality: MODULE:FUNCTION, a checkpoint or a run folder")
     ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args()
+    global DOMAIN
+    DOMAIN = args.domain
+    if DOMAIN != "highway" and (args.pool or args.equality):
+        ap.error("--pool and --equality are for --domain highway")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     rows = speed(args.seconds, args.repeats) if args.repeats else {}
     test = oracle_test(args.pool, args.pairs, args.check) if args.pool else None

@@ -31,6 +31,7 @@ record outside that scope, in one line.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import types
 from typing import Any, ClassVar
 
@@ -210,12 +211,20 @@ class Traffic:
         """The (B, V[, depth]) arrays, by name."""
         return {k: a for k, a in vars(self).items() if k not in self.PER_ENV and k != "target_speeds"}
 
-    def take(self, rows: np.ndarray) -> Traffic:
-        return type(self)(**{k: a[rows] for k, a in vars(self).items()})
+    def take(self, rows: np.ndarray, width: int | None = None) -> Traffic:
+        """The envs ``rows`` (a copy), with only the first ``width`` vehicle slots if given."""
+        narrow = self.per_vehicle() if width is not None else {}
+        return type(self)(**{k: a[rows, :width] if k in narrow else a[rows] for k, a in vars(self).items()})
 
     def put(self, rows: np.ndarray, sub: Traffic) -> None:
+        """Write ``sub`` (from ``take``) back into the envs ``rows``."""
+        width = sub.x.shape[1]
+        narrow = self.per_vehicle()
         for k, a in vars(self).items():
-            a[rows] = getattr(sub, k)
+            if k in narrow:
+                a[rows, :width] = getattr(sub, k)
+            else:
+                a[rows] = getattr(sub, k)
 
 
 # -- highway-env's functions, element-wise ----------------------------------------------------------------------
@@ -234,6 +243,19 @@ def wrap_to_pi(x: np.ndarray) -> np.ndarray:
 def lmap(v: np.ndarray, x: tuple[float, float], y: tuple[float, float]) -> np.ndarray:
     """``utils.lmap``."""
     return y[0] + (v - x[0]) * (y[1] - y[0]) / (x[1] - x[0])
+
+
+def clip(x: Any, low: Any, high: Any) -> np.ndarray:
+    """``np.clip(x, low, high)`` (the same values, signed zeros included) without its Python wrapper's cost."""
+    return np.minimum(np.maximum(x, low), high)
+
+
+@functools.cache
+def upper_pairs(v: int) -> np.ndarray:
+    """(1, v, v) bool: i < j, the pairs ``Road.step`` checks (read-only)."""
+    mask = np.triu(np.ones((v, v), dtype=bool), 1)[None]
+    mask.flags.writeable = False
+    return mask
 
 
 def py_min(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -362,12 +384,12 @@ def steering_control(
     """``ControlledVehicle.steering_control`` from the lateral offset on the target lane and the lane's heading
     ``TAU_PURSUIT`` ahead, clipped as ``act`` clips it."""
     lateral_speed_command = -c["KP_LATERAL"] * lateral
-    heading_command = np.arcsin(np.clip(lateral_speed_command / not_zero(speed), -1, 1))
-    heading_ref = future_heading + np.clip(heading_command, -np.pi / 4, np.pi / 4)
+    heading_command = np.arcsin(clip(lateral_speed_command / not_zero(speed), -1, 1))
+    heading_ref = future_heading + clip(heading_command, -np.pi / 4, np.pi / 4)
     heading_rate_command = c["KP_HEADING"] * wrap_to_pi(heading_ref - heading)
-    slip_angle = np.arcsin(np.clip(c["LENGTH"] / 2 / not_zero(speed) * heading_rate_command, -1, 1))
-    steering = np.clip(np.arctan(2 * np.tan(slip_angle)), -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
-    return np.clip(steering, -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
+    slip_angle = np.arcsin(clip(c["LENGTH"] / 2 / not_zero(speed) * heading_rate_command, -1, 1))
+    steering = clip(np.arctan(2 * np.tan(slip_angle)), -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
+    return clip(steering, -c["MAX_STEERING_ANGLE"], c["MAX_STEERING_ANGLE"])
 
 
 def speed_to_index(speed: np.ndarray, speeds: np.ndarray) -> np.ndarray:
@@ -534,7 +556,7 @@ def collide(t: Traffic, p: Params) -> None:
     ``are_polygons_intersecting`` on its own ``RoadObject.polygon``.
     """
     v = t.x.shape[1]
-    pair = np.triu(np.ones((v, v), dtype=bool), 1)[None] & t.alive[:, :, None] & t.alive[:, None, :]
+    pair = upper_pairs(v) & t.alive[:, :, None] & t.alive[:, None, :]
     pair &= t.check[:, :, None] | t.check[:, None, :]
     pair &= t.collidable[:, :, None] & t.collidable[:, None, :]
     e, i, j = np.nonzero(pair)  # row-major: highway-env's loop order
@@ -544,6 +566,8 @@ def collide(t: Traffic, p: Params) -> None:
     dx, dy = t.x[e, j] - t.x[e, i], t.y[e, j] - t.y[e, i]
     near = ~(np.sqrt(dx * dx + dy * dy) > (diagonal + diagonal) / 2 + t.speed[e, i] * p.dt)
     e, i, j = e[near], i[near], j[near]
+    if not len(e):
+        return
     keep = ~separated(t, p, e, i, j)
     for b, k, m in zip(e[keep], i[keep], j[keep]):
         e, i, j = int(b), int(k), int(m)

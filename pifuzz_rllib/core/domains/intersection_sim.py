@@ -32,7 +32,6 @@ intentions, IDM leaders on the vehicle's own lane only); ``IntersectionSim`` ref
 from __future__ import annotations
 
 import dataclasses
-import types
 from typing import Any, ClassVar
 
 import numpy as np
@@ -46,6 +45,7 @@ from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecor
 from pifuzz_rllib.core.domains.highway_sim import (
     Slots,
     Traffic,
+    clip,
     collide,
     grown,
     idm_acceleration,
@@ -55,6 +55,7 @@ from pifuzz_rllib.core.domains.highway_sim import (
     py_min,
     speed_to_index,
     steering_control,
+    upper_pairs,
     wrap_to_pi,
 )
 from pifuzz_rllib.core.domains.traffic import class_path
@@ -112,6 +113,7 @@ class Network:
         self.number = {(f, t): k for k, (f, t, _) in enumerate(self.index)}
         n = len(lanes)
         self.circular = np.array([isinstance(ln, CircularLane) for ln in lanes])
+        self.straight_lanes, self.circular_lanes = np.flatnonzero(~self.circular), np.flatnonzero(self.circular)
         zeros = np.zeros((n, 2))
         straight = [ln if isinstance(ln, StraightLane) else None for ln in lanes]
         circle = [ln if isinstance(ln, CircularLane) else None for ln in lanes]
@@ -130,6 +132,10 @@ class Network:
         # IntersectionEnv.has_arrived / _clear_vehicles: "il" in lane_index[0] and "o" in lane_index[1]
         self.exit = np.array([("il" in f and "o" in t) for f, t, _ in self.index])
         self.paths: dict[tuple[str, str], tuple[str, ...]] = {}
+        k, c = self.straight_lanes, self.circular_lanes
+        self.straight_consts = (self.start[k, 0], self.start[k, 1], self.direction[k, 0], self.direction[k, 1])
+        self.straight_consts += (self.lateral[k, 0], self.lateral[k, 1])
+        self.circular_consts = (self.center[c, 0], self.center[c, 1], self.start_phase[c], self.turn[c], self.radius[c])
 
     def lane_tuple(self, k: int, none: bool = False) -> tuple[str, str, int | None]:
         f, t, i = self.index[int(k)]
@@ -175,8 +181,12 @@ class Network:
     def closest(self, s: np.ndarray, r: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """``get_closest_lane_index`` from the local coordinates (..., lanes) on every lane: the first minimum of
         ``distance_with_heading``."""
-        every = np.arange(len(self.lanes))
-        angle = np.abs(wrap_to_pi(heading[..., None] - self.heading_at(every, s)))
+        angle = np.empty(s.shape)  # abs(local_angle(heading, s)), by lane kind
+        k = self.straight_lanes
+        angle[..., k] = np.abs(wrap_to_pi(heading[..., None] - self.heading[k]))
+        k = self.circular_lanes
+        phi = self.turn[k] * s[..., k] / self.radius[k] + self.start_phase[k]
+        angle[..., k] = np.abs(wrap_to_pi(heading[..., None] - (phi + np.pi / 2 * self.turn[k])))
         dist = np.abs(r) + py_max(s - self.length, 0) + py_max(0 - s, 0) + 1.0 * angle
         return np.argmin(dist, axis=-1)
 
@@ -289,16 +299,20 @@ def check_scope(u: Any, idm_class: type) -> None:
 def props(t: Crossing, net: Network, p: Params) -> np.ndarray:
     """highway_sim's ``Frame.props`` columns (x unused): the target speed clipped by the vehicle's lane limit."""
     cos, sin = np.cos(t.heading), np.sin(t.heading)
-    target = np.clip(t.target_speed, 0, net.speed_limit[t.lane])
+    target = clip(t.target_speed, 0, net.speed_limit[t.lane])
     return np.stack([t.x, t.speed, target, t.speed * cos, t.speed * sin, cos, sin], axis=-1)
+
+
+def pick(a: np.ndarray, lane: np.ndarray) -> np.ndarray:
+    """``a[b, v, lane[b, v]]`` for a (B, V, lanes) table."""
+    flat = a.reshape(-1, a.shape[-1])
+    return flat[np.arange(len(flat)), lane.ravel()].reshape(lane.shape)
 
 
 def follow_road(t: Crossing, net: Network, s: np.ndarray, who: np.ndarray) -> None:
     """``ControlledVehicle.follow_road`` of the vehicles ``who``: past the end of the target lane, highway-env's
     ``RoadNetwork.next_lane`` (on a copy of the route, written back) gives the next target lane."""
-    b_idx = np.arange(t.x.shape[0])[:, None]
-    v_idx = np.arange(t.x.shape[1])[None, :]
-    s_target = s[b_idx, v_idx, t.target_lane]
+    s_target = pick(s, t.target_lane)
     after = who & (s_target > net.length[t.target_lane] - StraightLane.VEHICLE_LENGTH / 2)
     for b, v in zip(*np.nonzero(after)):
         route = route_list(t, net, b, v)
@@ -335,46 +349,46 @@ def set_route(t: Crossing, net: Network, b: int, v: int, route: list | None) -> 
 def act(t: Crossing, p: Params, net: Network, s: np.ndarray, r: np.ndarray) -> None:
     """``Road.act``: IDM traffic (``IDMVehicle.act``; its lane-change policy only resets its timer here, one-lane
     roads having no side lanes) and the ego's controllers (``ControlledVehicle.act``)."""
-    b_idx = np.arange(t.x.shape[0])[:, None]
-    v_idx = np.arange(t.x.shape[1])[None, :]
     acting = t.alive & t.idm & ~t.crashed
     ego = t.alive & ~t.idm
     follow_road(t, net, s, acting | ego)
     due = acting & t.lane_change & (t.lane == t.target_lane) & (p.idm["LANE_CHANGE_DELAY"] < t.timer)
     t.timer = np.where(due, 0.0, t.timer)
     tl = t.target_lane
-    s_t, r_t = s[b_idx, v_idx, tl], r[b_idx, v_idx, tl]
+    s_t, r_t = pick(s, tl), pick(r, tl)
     future = net.heading_at(tl, s_t + t.speed * p.ctrl["TAU_PURSUIT"])
     steer = steering_control(p.ctrl, r_t, t.speed, t.heading, future)
-    pr = props(t, net, p)
-    delta = np.where(t.has_delta, t.delta, p.idm["DELTA"])
-    own = s[b_idx, v_idx, t.lane]  # every vehicle's longitudinal coordinate on its own lane
-    acc = idm_on(t, p, net, s, r, pr, delta, own, t.lane)
-    acc_target = idm_on(t, p, net, s, r, pr, delta, own, tl)
-    acc = np.where(t.lane != tl, py_min(acc, acc_target), acc)
-    acc = np.clip(acc, -p.idm["ACC_MAX"], p.idm["ACC_MAX"])
-    accel = np.where(ego, p.ctrl["KP_A"] * (t.target_speed - t.speed), np.where(acting, acc, t.accel))
     t.steer = np.where(acting | ego, steer, t.steer)
-    t.accel = accel
+    t.accel = np.where(ego, p.ctrl["KP_A"] * (t.target_speed - t.speed), t.accel)
+    qb, qi = np.nonzero(acting)
+    if not len(qb):
+        return
+    pr = props(t, net, p)
+    delta = np.where(t.has_delta[qb, qi], t.delta[qb, qi], p.idm["DELTA"])
+    own = t.lane[qb, qi]
+    acc = idm_on(t, p, s, r, net, pr, delta, qb, qi, own)
+    changing = np.flatnonzero(own != tl[qb, qi])  # when changing lane, the target lane's leader too
+    if len(changing):
+        qc = (qb[changing], qi[changing])
+        acc_target = idm_on(t, p, s, r, net, pr, delta[changing], *qc, tl[qc])
+        acc[changing] = py_min(acc[changing], acc_target)
+    t.accel[qb, qi] = clip(acc, -p.idm["ACC_MAX"], p.idm["ACC_MAX"])
 
 
-def idm_on(t: Crossing, p, net, s, r, pr, delta, own, lane) -> np.ndarray:
-    """``IDMVehicle.acceleration`` of every vehicle behind its leader on ``lane`` (B, V) (``neighbour_vehicles``:
+def idm_on(t: Crossing, p, s, r, net, pr, delta, qb, qi, lane) -> np.ndarray:
+    """``IDMVehicle.acceleration`` of vehicles (qb, qi) behind their leader on ``lane`` (``neighbour_vehicles``:
     the nearest vehicle on that lane, 1 m margin, at or ahead of it, the last in road order among equals), the
     gap measured along the vehicle's own lane (``lane_distance_to``)."""
-    b, v = t.x.shape
-    b_idx = np.arange(b)[:, None, None]
-    s_q = np.take_along_axis(s, lane[:, :, None], axis=2)[:, :, 0]  # (B, V): me on the lane
-    s_o = s[b_idx, np.arange(v)[None, None, :], lane[:, :, None]]  # (B, V_me, V_other): others on my lane
-    r_o = r[b_idx, np.arange(v)[None, None, :], lane[:, :, None]]
-    on = net.on_lane(lane[:, :, None], s_o, r_o, margin=1) & t.alive[:, None, :] & ~np.eye(v, dtype=bool)[None]
-    key = np.where(on & (s_q[:, :, None] <= s_o), s_o, np.inf)
-    has = key.min(axis=2) < np.inf
-    front = np.where(has, v - 1 - np.argmin(key[:, :, ::-1], axis=2), 0)
-    f = np.take_along_axis(pr, front[:, :, None], axis=1)
-    # lane_distance_to: both on my own lane
-    d = np.take_along_axis(s[np.arange(b)[:, None], front, :], t.lane[:, :, None], axis=2)[:, :, 0] - own
-    return idm_acceleration(p.idm, delta, pr, f, d, has)
+    v = t.x.shape[1]
+    s_o, r_o = s[qb, :, lane], r[qb, :, lane]  # (Q, V): every vehicle on the query's lane
+    s_q = s_o[np.arange(len(qb)), qi]
+    on = net.on_lane(lane[:, None], s_o, r_o, margin=1) & t.alive[qb] & (np.arange(v)[None, :] != qi[:, None])
+    key = np.where(on & (s_q[:, None] <= s_o), s_o, np.inf)
+    has = key.min(axis=1) < np.inf
+    front = np.where(has, v - 1 - np.argmin(key[:, ::-1], axis=1), 0)
+    own = t.lane[qb, qi]
+    d = s[qb, front, own] - s[qb, qi, own]
+    return idm_acceleration(p.idm, delta, pr[qb, qi], pr[qb, front], d, has)
 
 
 TIMES = np.arange(0.25, 3, 0.25)  # RegulatedRoad.is_conflict_possible's horizon and step
@@ -429,7 +443,7 @@ def enforce_road_rules(t: Crossing, p: Params, net: Network, s: np.ndarray) -> N
     t.yield_timer = np.where(was & ~done, t.yield_timer + 1, t.yield_timer)
 
     x, y, h = predict(t, net, s)
-    pair = np.triu(np.ones((v, v), dtype=bool), 1)[None] & t.alive[:, :, None] & t.alive[:, None, :]
+    pair = upper_pairs(v) & t.alive[:, :, None] & t.alive[:, None, :]
     e, i, j = np.nonzero(pair)
     if not len(e):
         return
@@ -470,8 +484,21 @@ def enforce_road_rules(t: Crossing, p: Params, net: Network, s: np.ndarray) -> N
 
 
 def local_all(t: Crossing, net: Network) -> tuple[np.ndarray, np.ndarray]:
-    """Every vehicle's local coordinates on every lane: (B, V, lanes) each."""
-    return net.local(t.x[:, :, None], t.y[:, :, None], np.arange(len(net.lanes)))
+    """Every vehicle's local coordinates on every lane: (B, V, lanes) each (``Network.local``, by lane kind)."""
+    x, y = t.x[:, :, None], t.y[:, :, None]
+    s, r = np.empty(t.x.shape + (len(net.lanes),)), np.empty(t.x.shape + (len(net.lanes),))
+    sx, sy, ux, uy, lx, ly = net.straight_consts
+    dx, dy = x - sx, y - sy
+    k = net.straight_lanes
+    s[..., k] = dx * ux + dy * uy
+    r[..., k] = dx * lx + dy * ly
+    cx, cy, sp, turn, radius = net.circular_consts
+    cx, cy = x - cx, y - cy
+    phi = sp + wrap_to_pi(np.arctan2(cy, cx) - sp)
+    k = net.circular_lanes
+    s[..., k] = turn * (phi - sp) * radius
+    r[..., k] = turn * (radius - np.sqrt(cx * cx + cy * cy))
+    return s, r
 
 
 def meta_action(t: Crossing, p: Params, net: Network, action: np.ndarray, s: np.ndarray, acts: np.ndarray) -> None:
@@ -504,11 +531,13 @@ def step(t: Crossing, p: Params, net: Network, action: np.ndarray) -> None:
         meta_action(t, p, net, action, s, t.steps % p.frames == 0)
         act(t, p, net, s, r)
         t.road_steps = t.road_steps + 1
-        rules = np.flatnonzero(t.road_steps % p.regulation_period == 0)
-        if len(rules):
-            sub = t.take(rules)
+        rules = t.road_steps % p.regulation_period == 0
+        if rules.all():
+            enforce_road_rules(t, p, net, s)
+        elif rules.any():
+            sub = t.take(np.flatnonzero(rules))
             enforce_road_rules(sub, p, net, s[rules])
-            t.put(rules, sub)
+            t.put(np.flatnonzero(rules), sub)
         integrate(t, p.ctrl, p.dt)
         s, r = local_all(t, net)
         t.lane = np.where(t.alive, net.closest(s, r, t.heading), t.lane)
@@ -537,42 +566,58 @@ def clear(t: Crossing, net: Network) -> None:
     t.ego = ego_new
 
 
-def spawn(t: Crossing, p: Params, net: Network, b: int, rng: np.random.Generator, idm_class: type) -> None:
-    """``IntersectionEnv._spawn_vehicle(spawn_probability=p)`` in env ``b``: highway-env's draws, in its order,
-    and its own vehicle constructor and route planner (on a stand-in road holding the network and ``rng``)."""
-    if rng.uniform() > p.spawn_probability:
+def spawn(t: Crossing, p: Params, net: Network, rngs: list[np.random.Generator], idm_class: type) -> None:
+    """``IntersectionEnv._spawn_vehicle(spawn_probability=p)`` in every env, each drawing from its own RNG in
+    highway-env's order (the spawn draw, the route, the position and speed noise; ``randomize_behavior`` once the
+    place is found free), the new vehicle built as ``make_on_lane`` and ``IDMVehicle.__init__`` build it."""
+    draws = []
+    for k, rng in enumerate(rngs):
+        if rng.uniform() > p.spawn_probability:
+            continue
+        route = rng.choice(range(4), size=2, replace=False)
+        longitudinal = 0 + 5.0 + rng.normal() * 1.0
+        draws.append((k, int(route[0]), int(route[1]), longitudinal, 8.0 + rng.normal() * 1.0))
+    if not draws:
         return
-    route = rng.choice(range(4), size=2, replace=False)
-    road = types.SimpleNamespace(network=net.network, np_random=rng)
-    vehicle = idm_class.make_on_lane(
-        road,
-        ("o" + str(route[0]), "ir" + str(route[0]), 0),
-        longitudinal=(0 + 5.0 + rng.normal() * 1.0),
-        speed=8.0 + rng.normal() * 1.0,
-    )
-    n = int(t.alive[b].sum())
-    dx, dy = t.x[b, :n] - vehicle.position[0], t.y[b, :n] - vehicle.position[1]
-    if (np.sqrt(dx * dx + dy * dy) < 15).any():
-        return
-    path = net.shortest_path(vehicle.lane_index[1], "o" + str(route[1]))
-    vehicle.route = [vehicle.lane_index] + [(path[k], path[k + 1], None) for k in range(len(path) - 1)]
-    if not path:
-        vehicle.route = [vehicle.lane_index]
-    vehicle.randomize_behavior()
-    put_vehicle(t, net, b, n, vehicle_fields(vehicle))
+    env = np.array([d[0] for d in draws])
+    lane = np.array([net.number[("o" + str(d[1]), "ir" + str(d[1]))] for d in draws])
+    lon, speed = np.array([d[3] for d in draws]), np.array([d[4] for d in draws])
+    x, y = net.position(lane, lon)  # make_on_lane: lane.position(longitudinal, 0), lane.heading_at(longitudinal)
+    heading = net.heading_at(lane, lon)
+    s, r = net.local(x[:, None], y[:, None], np.arange(len(net.lanes)))
+    index = net.closest(s, r, heading)  # RoadObject.__init__'s lane_index
+    dx, dy = t.x[env] - x[:, None], t.y[env] - y[:, None]
+    free = ~(t.alive[env] & (np.sqrt(dx * dx + dy * dy) < 15)).any(axis=1)
+    for j in np.flatnonzero(free):
+        b, goal = int(env[j]), "o" + str(draws[j][2])
+        lane_index = net.index[index[j]]
+        path = net.shortest_path(lane_index[1], goal)  # plan_route_to
+        route = [lane_index] + [(path[k], path[k + 1], None) for k in range(len(path) - 1)]
+        position = np.array([x[j], y[j]], dtype=np.float64)
+        fields = {
+            "position": position,
+            "heading": heading[j],
+            "speed": speed[j],
+            "lane": lane_index,
+            "route": route,
+            "timer": (np.sum(position) * np.pi) % idm_class.LANE_CHANGE_DELAY,
+            "delta": rngs[b].uniform(low=idm_class.DELTA_RANGE[0], high=idm_class.DELTA_RANGE[1]),
+        }
+        put_vehicle(t, net, b, int(t.alive[b].sum()), vehicle_fields(fields))
 
 
-def vehicle_fields(v: Any) -> dict[str, Any]:
-    """A new highway-env IDM vehicle as a (partial) record."""
+def vehicle_fields(v: dict[str, Any]) -> dict[str, Any]:
+    """A spawned IDM vehicle as a record: what ``IDMVehicle.__init__`` sets, its route and its DELTA."""
+    f, to, i = v["lane"]
     return {
         "cls": "idm",
-        "position": v.position,
-        "heading": v.heading,
-        "speed": v.speed,
-        "lane_index": {"from": v.lane_index[0], "to": v.lane_index[1], "id": v.lane_index[2]},
-        "target_lane_index": {"from": v.target_lane_index[0], "to": v.target_lane_index[1], "id": 0},
-        "target_speed": v.target_speed,
-        "route": [{"from": f, "to": to, "id": i} for f, to, i in v.route],
+        "position": v["position"],
+        "heading": v["heading"],
+        "speed": v["speed"],
+        "lane_index": {"from": f, "to": to, "id": i},
+        "target_lane_index": {"from": f, "to": to, "id": i},
+        "target_speed": v["speed"],
+        "route": [{"from": f, "to": to, "id": i} for f, to, i in v["route"]],
         "action": {"steering": 0.0, "acceleration": 0.0},
         "crashed": False,
         "hit": False,
@@ -581,9 +626,9 @@ def vehicle_fields(v: Any) -> dict[str, Any]:
         "collidable": True,
         "solid": True,
         "prediction_type": "constant_steering",
-        "timer": v.timer,
-        "enable_lane_change": v.enable_lane_change,
-        "delta": v.DELTA,
+        "timer": v["timer"],
+        "enable_lane_change": True,
+        "delta": v["delta"],
         "target_speeds": None,
         "speed_index": None,
         "is_yielding": None,
@@ -648,8 +693,10 @@ def observe(t: Crossing, p: Params, net: Network) -> np.ndarray:
     f = np.stack([np.ones_like(t.x), t.x, t.y, t.speed * cos, t.speed * sin, cos, sin], axis=2)
     feats = np.zeros((b, p.vehicles_count, len(FEATURES)))
     feats[:, 0] = f[rows_b, e]
-    feats[:, 1:] = np.take_along_axis(f, order[:, :, None], axis=1)
-    shown = np.concatenate([np.ones((b, 1), dtype=bool), present], axis=1)
+    rows = order.shape[1]  # fewer than vehicles_count - 1 when the envs hold fewer vehicles
+    feats[:, 1 : 1 + rows] = np.take_along_axis(f, order[:, :, None], axis=1)
+    shown = np.zeros((b, p.vehicles_count), dtype=bool)
+    shown[:, 0], shown[:, 1 : 1 + rows] = True, present
     for j, name in enumerate(FEATURES):
         if name in p.features_range:
             feats[:, :, j] = np.clip(lmap(feats[:, :, j], p.features_range[name], (-1, 1)), -1, 1)
@@ -839,15 +886,15 @@ class IntersectionSim(Slots):
         """``env.step(actions[k])`` of every ``slots[k]``, in one call: flat observations, rewards, terminated,
         truncated."""
         slots = np.asarray(slots, dtype=np.int64)
-        self._room(int(self.t.alive[slots].sum(axis=1).max(initial=0)) + 1)
-        sub = self.t.take(slots)
+        width = int(self.t.alive[slots].sum(axis=1).max(initial=0)) + 1  # the vehicles, and room for a spawn
+        self._room(width)
+        sub = self.t.take(slots, width)  # vehicles fill the first slots of each env, in road order
         p, net = self.params, self.net
         with np.errstate(all="ignore"):  # padding slots and masked branches compute values that are not used
             step(sub, p, net, np.asarray(actions, dtype=np.int64))
             rew, term, trunc = reward(sub, p, net), terminated(sub, net), truncated(sub, p)
             clear(sub, net)
-            for k, slot in enumerate(slots):
-                spawn(sub, p, net, k, self.rngs[slot], self.idm_class)
+            spawn(sub, p, net, [self.rngs[slot] for slot in slots], self.idm_class)
             obs = observe(sub, p, net)
         self.t.put(slots, sub)
         return obs.reshape(len(slots), -1), rew, term, trunc
@@ -866,8 +913,9 @@ class IntersectionSim(Slots):
     def observe(self, slots: Any) -> np.ndarray:
         """The flat observations of ``slots``."""
         slots = np.asarray(slots, dtype=np.int64)
+        width = int(self.t.alive[slots].sum(axis=1).max(initial=0))
         with np.errstate(all="ignore"):
-            return observe(self.t.take(slots), self.params, self.net).reshape(len(slots), -1)
+            return observe(self.t.take(slots, max(width, 1)), self.params, self.net).reshape(len(slots), -1)
 
 
 __all__ = ["Crossing", "IntersectionSim", "Network"]
