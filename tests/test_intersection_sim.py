@@ -160,3 +160,35 @@ def noisy(seed: int):
     """FASTER with one action in three random."""
     rng = np.random.default_rng(seed)
     return lambda obs, step: np.where(rng.random(len(obs)) < 1 / 3, rng.integers(3, size=len(obs)), FASTER)
+
+
+def test_the_batched_vector_env_starts_and_autoresets_as_a_sync_vector_env_of_bug_start_wrappers():
+    """Training on ``sim: batched``: an env runner's sub-envs in one call, resets (highway-env's own) and
+    bug-state starts as a ``SyncVectorEnv`` of ``BugStartWrapper``s gives them."""
+    import gymnasium as gym
+
+    from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
+    from pifuzz_rllib.rllib.callbacks import make_training_env
+
+    d_ref, d_sim = reference(), domains.get("intersection", sim="batched")
+    ref = gym.vector.SyncVectorEnv([lambda k=k: make_training_env(d_ref, 7, 1, k) for k in range(2)])
+    vec = BatchVectorEnv(d_sim, d_sim.batch(2), 7)
+    vec.set_worker_index(1)
+    c = walked_states(range(30, 32), relax=True)
+    for starts in (ref.envs, vec.envs):
+        for e in starts:
+            e.get_wrapper_attr("set_starts")(c, 0.5)
+    o_ref, _ = ref.reset(seed=11)
+    assert np.array_equal(o_ref, vec.reset(seed=11)[0])
+    rng, ended, bug_starts = np.random.default_rng(3), np.zeros(2, dtype=bool), 0
+    for _ in range(45):
+        for k in np.flatnonzero(ended):  # RLlib tosses before each sub-env's autoreset (on_episode_created)
+            tossed = ref.envs[k].get_wrapper_attr("toss")()
+            assert vec.envs[k].toss() == tossed
+            bug_starts += tossed
+        a = rng.integers(3, size=2)
+        out_ref, out_vec = ref.step(a), vec.step(a)
+        for x, y in zip(out_ref[:4], out_vec[:4]):
+            assert np.array_equal(x, y)
+        ended = out_ref[2] | out_ref[3]
+    assert bug_starts >= 1
