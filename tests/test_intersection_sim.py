@@ -192,3 +192,17 @@ def test_the_batched_vector_env_starts_and_autoresets_as_a_sync_vector_env_of_bu
             assert np.array_equal(x, y)
         ended = out_ref[2] | out_ref[3]
     assert bug_starts >= 1
+
+
+def test_the_fuzzer_builds_the_same_pool_on_either_simulator():
+    """With ``sim: batched`` the domain's ``make_env`` is a one-slot simulator (``SimEnv``): π-fuzz's walks,
+    snapshots and relaxations give the pool highway-env gives, state for state."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.fuzzer import fuzz
+
+    settings = load_config("intersection", **{"fuzz.pairs": 8}).fuzz
+    a = fuzz(reference(), settings, seed=3)
+    b = fuzz(domains.get("intersection", sim="batched"), settings, seed=3)
+    assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
+    assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
+    assert np.array_equal(a.obs, b.obs)
