@@ -206,3 +206,15 @@ def test_the_fuzzer_builds_the_same_pool_on_either_simulator():
     assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
     assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
     assert np.array_equal(a.obs, b.obs)
+
+
+def test_a_simulated_env_renders_its_state_with_highway_env():
+    from pifuzz_rllib.render import frame
+
+    env = domains.get("intersection", sim="batched").make_env()
+    env.reset(seed=4)
+    env.step(FASTER)
+    ref = reference().make_env()
+    ref.reset(seed=4)
+    ref.step(FASTER)
+    assert np.array_equal(frame(env), frame(ref))
