@@ -61,14 +61,29 @@ def test_numpy_arctan2_on_arrays_equals_the_scalar_call_of_highway_envs_circular
     assert np.array_equal(np.arctan2(y, x), [np.arctan2(np.float64(a), np.float64(b)) for a, b in zip(y, x)])
 
 
-def test_a_reset_copies_highway_envs_own_reset_into_the_slot():
+def test_a_reset_places_the_vehicles_as_highway_envs_own_reset():
+    """The simulated ``_make_vehicles`` (spawns, 3 s of traffic, challenger, ego): the same record, draw for draw."""
     d = reference()
     env = d.make_env()
     sim = simulator(2)
-    for seed in range(4):
+    for seed in range(12):
         obs = env.reset(seed=seed)[0]
+        assert plain(sim.reset_state(np.random.default_rng(seed))) == plain(d.snapshot(env))
         assert np.array_equal(sim.reset(seed % 2, seed), obs)
         assert plain(sim.snapshot(seed % 2)) == plain(d.snapshot(env))
+
+
+def test_a_reset_without_a_seed_goes_on_with_the_slots_rng_as_highway_env_does():
+    d = reference()
+    env = d.make_env()
+    sim = simulator(1)
+    env.reset(seed=5)
+    sim.reset(0, 5)
+    for _ in range(3):
+        env.step(FASTER)
+        sim.step(np.array([0]), np.array([FASTER]))
+    assert np.array_equal(env.reset()[0], sim.reset(0, None))
+    assert plain(sim.snapshot(0)) == plain(d.snapshot(env))
 
 
 def test_steps_from_reset_seeds_equal_highway_env_with_random_actions():

@@ -22,7 +22,8 @@ What the intersection adds, and how:
   ``numpy.random.Generator`` in highway-env's order (the spawn draw, the route, the position and speed noise,
   then ``randomize_behavior``), and build the new vehicle with highway-env's own ``make_on_lane`` and
   ``plan_route_to``, so the draws and the vehicle are highway-env's;
-- a reset is highway-env's own reset (its 45-frame warm-up included) on a reference env, copied in.
+- a reset is simulated too: ``_make_vehicles`` draw for draw (its spawns, 3 s of traffic without the ego, the
+  challenger, the ego), the same record as highway-env's own reset (``IntersectionSim.reset_state``).
 
 Scope: the ``intersection`` domain with its default observation options (absolute, not seeing behind, no
 intentions, IDM leaders on the vehicle's own lane only); ``IntersectionSim`` refuses another configuration, and
@@ -32,10 +33,12 @@ intentions, IDM leaders on the vehicle's own lane only); ``IntersectionSim`` ref
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from typing import Any, ClassVar
 
 import numpy as np
 from highway_env import utils
+from highway_env.envs.intersection_env import IntersectionEnv
 from highway_env.road.lane import CircularLane, StraightLane
 from highway_env.road.regulation import RegulatedRoad
 from highway_env.vehicle.controller import ControlledVehicle, MDPVehicle
@@ -523,26 +526,33 @@ def meta_action(t: Crossing, p: Params, net: Network, action: np.ndarray, s: np.
 
 
 def step(t: Crossing, p: Params, net: Network, action: np.ndarray) -> None:
-    """``AbstractEnv.step``'s simulation: ``frames`` frames of act, ``RegulatedRoad.step`` (its rules every
-    ``regulation_period`` road steps, then ``Road.step``: move and collide)."""
+    """``AbstractEnv.step``'s simulation: ``frames`` frames of the ego's meta-action (on the first), ``Road.act``
+    and ``RegulatedRoad.step``."""
     t.time = t.time + p.policy_period
     s, r = local_all(t, net)
     for _ in range(p.frames):
         meta_action(t, p, net, action, s, t.steps % p.frames == 0)
-        act(t, p, net, s, r)
-        t.road_steps = t.road_steps + 1
-        rules = t.road_steps % p.regulation_period == 0
-        if rules.all():
-            enforce_road_rules(t, p, net, s)
-        elif rules.any():
-            sub = t.take(np.flatnonzero(rules))
-            enforce_road_rules(sub, p, net, s[rules])
-            t.put(np.flatnonzero(rules), sub)
-        integrate(t, p.ctrl, p.dt)
-        s, r = local_all(t, net)
-        t.lane = np.where(t.alive, net.closest(s, r, t.heading), t.lane)
-        collide(t, p)
+        s, r = frame(t, p, net, s, r)
         t.steps = t.steps + 1
+
+
+def frame(t: Crossing, p: Params, net: Network, s: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``road.act()`` then ``RegulatedRoad.step(dt)`` (its rules every ``regulation_period`` road steps, then
+    ``Road.step``: move and collide), from the local coordinates ``s, r`` of the vehicles; theirs after it."""
+    act(t, p, net, s, r)
+    t.road_steps = t.road_steps + 1
+    rules = t.road_steps % p.regulation_period == 0
+    if rules.all():
+        enforce_road_rules(t, p, net, s)
+    elif rules.any():
+        sub = t.take(np.flatnonzero(rules))
+        enforce_road_rules(sub, p, net, s[rules])
+        t.put(np.flatnonzero(rules), sub)
+    integrate(t, p.ctrl, p.dt)
+    s, r = local_all(t, net)
+    t.lane = np.where(t.alive, net.closest(s, r, t.heading), t.lane)
+    collide(t, p)
+    return s, r
 
 
 def clear(t: Crossing, net: Network) -> None:
@@ -566,17 +576,28 @@ def clear(t: Crossing, net: Network) -> None:
     t.ego = ego_new
 
 
-def spawn(t: Crossing, p: Params, net: Network, rngs: list[np.random.Generator], idm_class: type) -> None:
-    """``IntersectionEnv._spawn_vehicle(spawn_probability=p)`` in every env, each drawing from its own RNG in
-    highway-env's order (the spawn draw, the route, the position and speed noise; ``randomize_behavior`` once the
-    place is found free), the new vehicle built as ``make_on_lane`` and ``IDMVehicle.__init__`` build it."""
+def spawn(
+    t: Crossing,
+    net: Network,
+    rngs: list[np.random.Generator],
+    idm_class: type,
+    spawn_probability: float,
+    longitudinal: float = 0,
+    position_deviation: float = 1.0,
+    speed_deviation: float = 1.0,
+    go_straight: bool = False,
+) -> None:
+    """``IntersectionEnv._spawn_vehicle`` in every env, each drawing from its own RNG in highway-env's order (the
+    spawn draw, the route, the position and speed noise; ``randomize_behavior`` once the place is found free),
+    the new vehicle built as ``make_on_lane`` and ``IDMVehicle.__init__`` build it."""
     draws = []
     for k, rng in enumerate(rngs):
-        if rng.uniform() > p.spawn_probability:
+        if rng.uniform() > spawn_probability:
             continue
         route = rng.choice(range(4), size=2, replace=False)
-        longitudinal = 0 + 5.0 + rng.normal() * 1.0
-        draws.append((k, int(route[0]), int(route[1]), longitudinal, 8.0 + rng.normal() * 1.0))
+        route[1] = (route[0] + 2) % 4 if go_straight else route[1]
+        lon = longitudinal + 5.0 + rng.normal() * position_deviation
+        draws.append((k, int(route[0]), int(route[1]), lon, 8.0 + rng.normal() * speed_deviation))
     if not draws:
         return
     env = np.array([d[0] for d in draws])
@@ -771,11 +792,55 @@ def _scope_error(state: StateRecord, net: Network, idm_cls: str) -> str | None:
     return None
 
 
+def vehicle_records(t: Crossing, net: Network, b: int, idm_cls: str) -> list[StateRecord]:
+    """The vehicles of env ``b`` as ``VEHICLE_TYPE`` records, in road order."""
+    vehicles = []
+    for i in range(int(t.alive[b].sum())):
+        idm = bool(t.idm[b, i])
+        lane, target = net.index[t.lane[b, i]], net.index[t.target_lane[b, i]]
+        route = route_list(t, net, b, i)
+        vehicles.append(
+            {
+                "cls": idm_cls if idm else MDP_CLS,
+                "position": np.array([t.x[b, i], t.y[b, i]]),
+                "heading": float(t.heading[b, i]),
+                "speed": float(t.speed[b, i]),
+                "lane_index": {"from": lane[0], "to": lane[1], "id": 0},
+                "target_lane_index": {"from": target[0], "to": target[1], "id": 0},
+                "target_speed": float(t.target_speed[b, i]),
+                "route": None if route is None else [{"from": f, "to": to, "id": k} for f, to, k in route],
+                "action": {"steering": float(t.steer[b, i]), "acceleration": float(t.accel[b, i])},
+                "crashed": bool(t.crashed[b, i]),
+                "hit": bool(t.hit[b, i]),
+                "impact": np.array([t.impact_x[b, i], t.impact_y[b, i]]) if t.has_impact[b, i] else None,
+                "check_collisions": bool(t.check[b, i]),
+                "collidable": bool(t.collidable[b, i]),
+                "solid": bool(t.solid[b, i]),
+                "prediction_type": "constant_steering",
+                "timer": float(t.timer[b, i]) if idm else None,
+                "enable_lane_change": bool(t.lane_change[b, i]) if idm else None,
+                "delta": float(t.delta[b, i]) if t.has_delta[b, i] else None,
+                "target_speeds": None if idm else t.target_speeds[b].copy(),
+                "speed_index": None if idm else int(t.speed_index[b]),
+                "is_yielding": bool(t.yielding[b, i]) if t.has_yield[b, i] else None,
+                "yield_timer": int(t.yield_timer[b, i]) if t.has_ytimer[b, i] else None,
+                "has_color": bool(t.has_color[b, i]),
+                "color": None,
+            }
+        )
+    return vehicles
+
+
+_SPAWN_DEFAULTS = {
+    k: v.default for k, v in inspect.signature(IntersectionEnv._spawn_vehicle).parameters.items() if k != "self"
+}
+
+
 class IntersectionSim(Slots):
     """``size`` intersection envs stepped together (``BatchEnvs``); each slot holds one env's state.
 
     ``env`` is an ``intersection`` domain env (reset at least once); the simulator reads its config, road network,
-    action and observation settings from it, and resets slots with it (highway-env's own reset, copied in).
+    action and observation settings from it.
     """
 
     def __init__(self, env: Any, size: int, domain: Any):
@@ -826,41 +891,8 @@ class IntersectionSim(Slots):
         """The state of ``slot`` as a ``TRAFFIC_STATE_TYPE`` record."""
         if self.rngs[slot] is None:
             raise ValueError(f"slot {slot} holds no state")
-        t, net, b = self.t, self.net, slot
-        vehicles = []
-        for i in range(int(t.alive[b].sum())):
-            idm = bool(t.idm[b, i])
-            lane, target = net.index[t.lane[b, i]], net.index[t.target_lane[b, i]]
-            route = route_list(t, net, b, i)
-            vehicles.append(
-                {
-                    "cls": self.idm_cls if idm else MDP_CLS,
-                    "position": np.array([t.x[b, i], t.y[b, i]]),
-                    "heading": float(t.heading[b, i]),
-                    "speed": float(t.speed[b, i]),
-                    "lane_index": {"from": lane[0], "to": lane[1], "id": 0},
-                    "target_lane_index": {"from": target[0], "to": target[1], "id": 0},
-                    "target_speed": float(t.target_speed[b, i]),
-                    "route": None if route is None else [{"from": f, "to": to, "id": k} for f, to, k in route],
-                    "action": {"steering": float(t.steer[b, i]), "acceleration": float(t.accel[b, i])},
-                    "crashed": bool(t.crashed[b, i]),
-                    "hit": bool(t.hit[b, i]),
-                    "impact": np.array([t.impact_x[b, i], t.impact_y[b, i]]) if t.has_impact[b, i] else None,
-                    "check_collisions": bool(t.check[b, i]),
-                    "collidable": bool(t.collidable[b, i]),
-                    "solid": bool(t.solid[b, i]),
-                    "prediction_type": "constant_steering",
-                    "timer": float(t.timer[b, i]) if idm else None,
-                    "enable_lane_change": bool(t.lane_change[b, i]) if idm else None,
-                    "delta": float(t.delta[b, i]) if t.has_delta[b, i] else None,
-                    "target_speeds": None if idm else t.target_speeds[b].copy(),
-                    "speed_index": None if idm else int(t.speed_index[b]),
-                    "is_yielding": bool(t.yielding[b, i]) if t.has_yield[b, i] else None,
-                    "yield_timer": int(t.yield_timer[b, i]) if t.has_ytimer[b, i] else None,
-                    "has_color": bool(t.has_color[b, i]),
-                    "color": None,
-                }
-            )
+        t, b = self.t, slot
+        vehicles = vehicle_records(t, self.net, b, self.idm_cls)
         return {
             "vehicles": vehicles,
             "controlled": [int(t.ego[b])],
@@ -873,10 +905,56 @@ class IntersectionSim(Slots):
         }
 
     def reset(self, slot: int, seed: int | None) -> np.ndarray:
-        """Reset ``slot`` as ``env.reset(seed=seed)``: highway-env's own reset on the reference env, copied in."""
-        self.env.reset(seed=seed)
-        self.load(slot, self.domain.snapshot(self.env))
+        """Reset ``slot`` as ``env.reset(seed=seed)`` would (``reset_state``; without a seed the slot's RNG goes
+        on, as gymnasium's does); its observation, flat."""
+        rng = self.rngs[slot] if seed is None and self.rngs[slot] is not None else np.random.default_rng(seed)
+        self.load(slot, self.reset_state(rng))
         return self.observe([slot])[0]
+
+    def reset_state(self, rng: np.random.Generator) -> StateRecord:
+        """The state ``IntersectionEnv.reset`` builds with the RNG ``rng`` (``default_rng(seed)`` is gymnasium's
+        seeding), as a record, simulated here: ``_make_vehicles``
+        draw for draw (9 spawns along the approaches, 3 s of traffic without the ego, the challenger, then the
+        ego on ``o0``, and the traffic within 20 m of it removed). ``tests/test_intersection_sim.py`` checks it
+        against highway-env's own reset."""
+        p, net, u = self.params, self.net, self.env.unwrapped
+        t = Crossing.empty(1, u.config["initial_vehicle_count"] + 2, self.t.target_speeds.shape[1], ROUTE_DEPTH)
+        t.ego[0] = -1  # no ego yet
+        n = int(u.config["initial_vehicle_count"])
+        probability = _SPAWN_DEFAULTS["spawn_probability"]
+        with np.errstate(all="ignore"):
+            for k in range(n - 1):
+                spawn(t, net, [rng], self.idm_class, probability, np.linspace(0, 80, n)[k])
+            s, r = local_all(t, net)
+            for _ in range(3 * int(u.config["simulation_frequency"])):
+                s, r = frame(t, p, net, s, r)
+            spawn(t, net, [rng], self.idm_class, 1.0, 60, 0.1, 0.0, go_straight=True)
+        lane = net.lanes[net.number[("o0", "ir0")]]
+        destination = u.config["destination"] or "o" + str(rng.integers(1, 4))
+        position = lane.position(60.0 + 5.0 * rng.normal(1.0), 0.0)
+        heading = lane.heading_at(60.0)
+        index = net.network.get_closest_lane_index(position, heading)
+        speeds = np.asarray(u.action_type.target_speeds, dtype=np.float64)
+        speed_index = int(speed_to_index(np.array([float(lane.speed_limit)]), speeds[None])[0])
+        path = net.shortest_path(index[1], destination)
+        route = [index] + [(path[k], path[k + 1], None) for k in range(len(path) - 1)]
+        ego = {"position": position, "heading": heading, "speed": lane.speed_limit, "lane": index, "route": route}
+        ego = vehicle_fields(ego | {"timer": None, "delta": None})
+        ego |= {"cls": MDP_CLS, "target_speed": float(speeds[speed_index]), "target_speeds": speeds}
+        ego |= {"speed_index": speed_index, "enable_lane_change": None}
+        others = [
+            v for v in vehicle_records(t, net, 0, self.idm_cls) if not np.linalg.norm(v["position"] - position) < 20
+        ]
+        return {
+            "vehicles": others + [ego],
+            "controlled": [len(others)],
+            "time": 0.0,
+            "steps": 0,
+            "done": False,
+            "road_steps": int(t.road_steps[0]),
+            "rng": rng_record(rng),
+            "elapsed_steps": -1,
+        }
 
     def reseed(self, slot: int, seed: int) -> None:
         """``TrafficDomain.reseed``: a fresh RNG for ``slot`` (its spawns draw from it)."""
@@ -894,7 +972,7 @@ class IntersectionSim(Slots):
             step(sub, p, net, np.asarray(actions, dtype=np.int64))
             rew, term, trunc = reward(sub, p, net), terminated(sub, net), truncated(sub, p)
             clear(sub, net)
-            spawn(sub, p, net, [self.rngs[slot] for slot in slots], self.idm_class)
+            spawn(sub, net, [self.rngs[slot] for slot in slots], self.idm_class, p.spawn_probability)
             obs = observe(sub, p, net)
         self.t.put(slots, sub)
         return obs.reshape(len(slots), -1), rew, term, trunc
