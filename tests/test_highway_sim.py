@@ -160,33 +160,8 @@ def noisy(seed: int):
 
 
 def test_the_batched_vector_env_starts_and_autoresets_as_a_sync_vector_env_of_bug_start_wrappers():
-    import gymnasium as gym
-
-    from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
-    from pifuzz_rllib.rllib.callbacks import make_training_env
-
     d_ref, d_sim = domains.get("highway", sim="highway-env"), domains.get("highway", sim="batched")
-    ref = gym.vector.SyncVectorEnv([lambda k=k: make_training_env(d_ref, 7, 1, k) for k in range(3)])
-    vec = BatchVectorEnv(d_sim, d_sim.batch(3), 7)
-    vec.set_worker_index(1)
-    c = walked_states(range(30, 32), relax=True)
-    for starts in (ref.envs, vec.envs):
-        for e in starts:
-            e.get_wrapper_attr("set_starts")(c, 0.5)
-    o_ref, _ = ref.reset(seed=11)
-    o_vec, _ = vec.reset(seed=11)
-    assert np.array_equal(o_ref, o_vec)
-    rng, ended, bug_starts = np.random.default_rng(3), np.zeros(3, dtype=bool), 0
-    for _ in range(60):
-        for k in np.flatnonzero(ended):  # RLlib tosses before each sub-env's autoreset (on_episode_created)
-            tossed = ref.envs[k].get_wrapper_attr("toss")()
-            assert vec.envs[k].toss() == tossed
-            bug_starts += tossed
-        a = rng.integers(5, size=3)
-        out_ref, out_vec = ref.step(a), vec.step(a)
-        for x, y in zip(out_ref[:4], out_vec[:4]):
-            assert np.array_equal(x, y)
-        ended = out_ref[2] | out_ref[3]
+    bug_starts = traffic_checks.vector_envs_in_lockstep(d_ref, d_sim, 3, walked_states(range(30, 32), True), 60)
     assert bug_starts >= 2
 
 
@@ -230,24 +205,9 @@ def test_ppo_trains_to_the_same_weights_with_either_simulator(ray_session):
 def test_the_fuzzer_builds_the_same_pool_on_either_simulator():
     """With ``sim: batched`` the domain's ``make_env`` is a one-slot simulator (``SimEnv``): π-fuzz's walks,
     snapshots and relaxations give the pool highway-env gives, state for state."""
-    from pifuzz_rllib.core.config import load_config
-    from pifuzz_rllib.core.fuzzer import fuzz
-
-    settings = load_config("highway", **{"fuzz.pairs": 12}).fuzz
-    a = fuzz(domains.get("highway", sim="highway-env"), settings, seed=3)
-    b = fuzz(domains.get("highway", sim="batched"), settings, seed=3)
-    assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
-    assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
-    assert np.array_equal(a.obs, b.obs)
+    d_ref, d_sim = domains.get("highway", sim="highway-env"), domains.get("highway", sim="batched")
+    traffic_checks.same_pool(d_ref, d_sim, "highway", 12)
 
 
 def test_a_simulated_env_renders_its_state_with_highway_env():
-    from pifuzz_rllib.render import frame
-
-    env = domains.get("highway", sim="batched").make_env()
-    env.reset(seed=4)
-    env.step(3)
-    ref = domains.get("highway", sim="highway-env").make_env()
-    ref.reset(seed=4)
-    ref.step(3)
-    assert np.array_equal(frame(env), frame(ref))
+    traffic_checks.same_frames(domains.get("highway", sim="highway-env"), domains.get("highway", sim="batched"), 3)

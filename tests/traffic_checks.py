@@ -69,3 +69,59 @@ def walked_states(d, seeds, relax: bool) -> list[dict]:
         s = d.snapshot(env)
         out.append(d.relax(s, rng) if relax else s)
     return out
+
+
+def vector_envs_in_lockstep(d_ref, d_sim, envs: int, starts: list[dict], steps: int) -> int:
+    """A ``BatchVectorEnv`` on ``d_sim``'s simulator against a ``SyncVectorEnv`` of ``BugStartWrapper``s on
+    ``d_ref``, with bug-state ``starts`` (p 0.5), stepped together with random actions: every output equal; the
+    bug-state starts tossed."""
+    import gymnasium as gym
+
+    from pifuzz_rllib.rllib.batch_env import BatchVectorEnv
+    from pifuzz_rllib.rllib.callbacks import make_training_env
+
+    ref = gym.vector.SyncVectorEnv([lambda k=k: make_training_env(d_ref, 7, 1, k) for k in range(envs)])
+    vec = BatchVectorEnv(d_sim, d_sim.batch(envs), 7)
+    vec.set_worker_index(1)
+    for each in (ref.envs, vec.envs):
+        for e in each:
+            e.get_wrapper_attr("set_starts")(starts, 0.5)
+    assert np.array_equal(ref.reset(seed=11)[0], vec.reset(seed=11)[0])
+    n = int(ref.single_action_space.n)
+    rng, ended, bug_starts = np.random.default_rng(3), np.zeros(envs, dtype=bool), 0
+    for _ in range(steps):
+        for k in np.flatnonzero(ended):  # RLlib tosses before each sub-env's autoreset (on_episode_created)
+            tossed = ref.envs[k].get_wrapper_attr("toss")()
+            assert vec.envs[k].toss() == tossed
+            bug_starts += tossed
+        a = rng.integers(n, size=envs)
+        out_ref, out_vec = ref.step(a), vec.step(a)
+        for x, y in zip(out_ref[:4], out_vec[:4]):
+            assert np.array_equal(x, y)
+        ended = out_ref[2] | out_ref[3]
+    return bug_starts
+
+
+def same_pool(d_ref, d_sim, config: str, pairs: int) -> None:
+    """The fuzzer on either simulator builds the same pool (``config``'s fuzz settings, ``pairs`` pairs)."""
+    from pifuzz_rllib.core.config import load_config
+    from pifuzz_rllib.core.fuzzer import fuzz
+
+    settings = load_config(config, **{"fuzz.pairs": pairs}).fuzz
+    a, b = fuzz(d_ref, settings, seed=3), fuzz(d_sim, settings, seed=3)
+    assert [plain(x) for x in a.s] == [plain(x) for x in b.s]
+    assert [plain(x) for x in a.s_relaxed] == [plain(x) for x in b.s_relaxed]
+    assert np.array_equal(a.obs, b.obs)
+
+
+def same_frames(d_ref, d_sim, action: int) -> None:
+    """An env of either simulator, reset with seed 4 and stepped once, draws the same frame."""
+    from pifuzz_rllib.render import frame
+
+    drawn = []
+    for d in (d_sim, d_ref):
+        env = d.make_env()
+        env.reset(seed=4)
+        env.step(action)
+        drawn.append(frame(env))
+    assert np.array_equal(*drawn)
