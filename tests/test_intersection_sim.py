@@ -165,7 +165,7 @@ def test_ten_thousand_steps_over_a_hundred_seeds_and_a_hundred_restored_states_e
         seeds = range(10 * block, 10 * block + 10)
         restored = walked_states(seeds, relax=False)[:5] + walked_states(seeds, relax=True)[5:]
         for states in (reset_states(seeds), restored):
-            policies = (random_actions(block), random_actions(100 + block), noisy(block))
+            policies = (random_actions(block), random_actions(100 + block), random_actions(200 + block), noisy(block))
             for actions in policies + (constant(SLOWER), constant(IDLE), constant(FASTER)):
                 compared += side_by_side(states, actions)
     assert compared >= 10_000
