@@ -6,6 +6,7 @@ domain:
   name: intersection
   options:
     remove: 2        # π-fuzz: remove 2 other cars
+    sim: batched     # highway-env's intersection as NumPy arrays, bit for bit the same (docs/method.md)
 fuzz:
   pairs: 500         # the paper's pool size for intersection
   ct: 1.0            # not in π-fuzz: nearest states are ~0.6 apart (median) in the flattened

@@ -40,7 +40,8 @@ leader and may accelerate into the ego's path, and ``RegulatedRoad``'s
 yielding is decided pairwise, so a car that used to yield to a removed one
 may now cross.
 
-Simulator (option ``sim``): ``highway-env`` (the default: the reference, one env at a time) or ``batched``
+Simulator (option ``sim``): ``highway-env`` (the domain's default: the reference, one env at a time; the
+shipped config sets ``batched``) or ``batched``
 (``intersection_sim.IntersectionSim``; the oracle and the env runners step their whole batch in one call,
 ``make_env`` is one slot of it): the same observations, rewards, crashes and records, bit for bit
 (``tests/test_intersection_sim.py``), so a pool fuzzed with one is tested with the other. ``batched`` covers
