@@ -1,0 +1,55 @@
+domain: lunar-lander
+name: lunar-lander-solvable
+pooled: false
+pool: pool.parquet
+pool_sha256: 37c4a4d8aee183a08e56ac7dee2d1940625bd1ea2e2e9721edd2d4ccb7e696de
+pool_command: python benchmarks/solvable_fuzz.py --pairs 1000 --workers 2 --seconds 3600
+  --searches solvable --out-dir DIR (pifuzz fuzz --config lunar-lander --search solvable
+  --solvable-by pifuzz_rllib.examples.heuristics:lunar_lander --workers 2 --seed 0 --seconds
+  3600; the largest solvable pool the search built in one hour, 146 pairs, at 696420d on
+  nearly quiet cores)
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
+  and single test files
+verdicts:
+- return_solved
+- return
+- outcome
+intervals: 5
+plan:
+- folder: standard-seed0
+  mode: standard
+  seed: 0
+  verdict: return_solved
+- folder: guided-seed0
+  mode: guided
+  seed: 0
+  verdict: return_solved
+- folder: control-seed0
+  mode: control
+  seed: 0
+  verdict: return_solved
+- folder: standard-seed1
+  mode: standard
+  seed: 1
+  verdict: return_solved
+- folder: guided-seed1
+  mode: guided
+  seed: 1
+  verdict: return_solved
+- folder: control-seed1
+  mode: control
+  seed: 1
+  verdict: return_solved
+- folder: standard-seed2
+  mode: standard
+  seed: 2
+  verdict: return_solved
+- folder: guided-seed2
+  mode: guided
+  seed: 2
+  verdict: return_solved
+- folder: control-seed2
+  mode: control
+  seed: 2
+  verdict: return_solved
+runs: []
