@@ -6,7 +6,7 @@ pool_sha256: 37c4a4d8aee183a08e56ac7dee2d1940625bd1ea2e2e9721edd2d4ccb7e696de
 pool_command: python benchmarks/solvable_fuzz.py --pairs 1000 --workers 2 --seconds 3600
   --searches solvable --out-dir DIR (pifuzz fuzz --config lunar-lander --search solvable
   --solvable-by pifuzz_rllib.examples.heuristics:lunar_lander --workers 2 --seed 0 --seconds
-  3600; the largest solvable pool the search built in one hour, 146 pairs, at 696420d on
+  3600; the largest solvable pool the search built in one hour, 146 pairs, at e24b1c8 on
   nearly quiet cores)
 machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
   and single test files
