@@ -54,26 +54,41 @@ SPEED_LIMIT = 30.0  # HighwayEnv._create_road's speed limit
 ACTIONS = {name: index for index, name in DiscreteMetaAction.ACTIONS_ALL.items()}
 
 
-@dataclasses.dataclass(frozen=True)
-class Params:
-    """The highway-env constants the simulation reads, taken from its classes and the env's config."""
+def controller_constants() -> dict[str, float]:
+    """highway-env's ego controller and vehicle-size constants, read from its classes."""
+    ctrl = {
+        k: float(getattr(ControlledVehicle, k))
+        for k in ("TAU_PURSUIT", "KP_A", "KP_HEADING", "KP_LATERAL", "MAX_STEERING_ANGLE")
+    }
+    return ctrl | {k: float(getattr(Vehicle, k)) for k in ("LENGTH", "WIDTH", "MAX_SPEED", "MIN_SPEED")}
 
-    lanes: int
+
+@dataclasses.dataclass(frozen=True)
+class TrafficParams:
+    """The constants both traffic simulators read: timing, the shared rewards, the observation's
+    ranges, and highway-env's class constants (read when a simulator is built; intersection-v0 sets
+    some of IDMVehicle's on the class, and the ``intersection`` domain keeps them off it)."""
+
     frames: int  # simulation frames per policy step
     dt: float
     duration: float
     policy_period: float  # 1 / policy_frequency: what env.time gains per step
     collision_reward: float
-    right_lane_reward: float
     high_speed_reward: float
     reward_speed_range: tuple[float, float]
     normalize_reward: bool
     features_range: dict[str, tuple[float, float]]
     vehicles_count: int  # rows of the observation
-    # highway-env's class constants, read when the simulator is built (intersection-v0 sets some of IDMVehicle's
-    # on the class; the ``intersection`` domain keeps them off it)
     idm: dict[str, float]
     ctrl: dict[str, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class Params(TrafficParams):
+    """The highway-env constants the highway simulation reads, from its classes and the env's config."""
+
+    lanes: int
+    right_lane_reward: float
 
     @classmethod
     def of(cls, config: dict[str, Any], obs_type: Any) -> Params:
@@ -92,11 +107,6 @@ class Params:
                 "LANE_CHANGE_DELAY",
             )
         }
-        ctrl = {
-            k: float(getattr(ControlledVehicle, k))
-            for k in ("TAU_PURSUIT", "KP_A", "KP_HEADING", "KP_LATERAL", "MAX_STEERING_ANGLE")
-        }
-        ctrl |= {k: float(getattr(Vehicle, k)) for k in ("LENGTH", "WIDTH", "MAX_SPEED", "MIN_SPEED")}
         for klass in (IDMVehicle, MDPVehicle):
             if (klass.LENGTH, klass.WIDTH) != (Vehicle.LENGTH, Vehicle.WIDTH):
                 raise ValueError(f"{klass.__name__} has its own size; the batched simulator assumes one")
@@ -117,7 +127,7 @@ class Params:
             features_range={k: tuple(v) for k, v in obs_type.features_range.items()},
             vehicles_count=int(obs_type.vehicles_count),
             idm=idm,
-            ctrl=ctrl,
+            ctrl=controller_constants(),
         )
 
 

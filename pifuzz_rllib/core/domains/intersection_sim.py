@@ -41,15 +41,17 @@ from highway_env import utils
 from highway_env.envs.intersection_env import IntersectionEnv
 from highway_env.road.lane import CircularLane, StraightLane
 from highway_env.road.regulation import RegulatedRoad
-from highway_env.vehicle.controller import ControlledVehicle, MDPVehicle
+from highway_env.vehicle.controller import MDPVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
 from pifuzz_rllib.core.domains.base import FAILURE, SUCCESS, TIMEOUT, StateRecord, rng_from_record, rng_record
 from pifuzz_rllib.core.domains.highway_sim import (
     Slots,
     Traffic,
+    TrafficParams,
     clip,
     collide,
+    controller_constants,
     grown,
     idm_acceleration,
     integrate,
@@ -201,27 +203,15 @@ class Network:
 
 
 @dataclasses.dataclass(frozen=True)
-class Params:
-    """The highway-env constants the simulation reads, from its classes and the env's config."""
+class Params(TrafficParams):
+    """The highway-env constants the intersection simulation reads, from its classes and the env's config."""
 
-    frames: int
-    dt: float
-    duration: float
-    policy_period: float
     regulation_period: int  # RegulatedRoad enforces its rules when road.steps is a multiple of this
     yield_frames: float  # YIELD_DURATION * REGULATION_FREQUENCY
     spawn_probability: float
-    collision_reward: float
-    high_speed_reward: float
     arrived_reward: float
     on_road_reward: float
-    reward_speed_range: tuple[float, float]
-    normalize_reward: bool
-    features_range: dict[str, tuple[float, float]]
-    vehicles_count: int
     perception: float
-    idm: dict[str, float]
-    ctrl: dict[str, float]
     actions: dict[int, str]
 
     @classmethod
@@ -232,11 +222,6 @@ class Params:
             for k in ("ACC_MAX", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN", "DISTANCE_WANTED", "TIME_WANTED", "DELTA")
         }
         idm["LANE_CHANGE_DELAY"] = float(idm_class.LANE_CHANGE_DELAY)
-        ctrl = {
-            k: float(getattr(ControlledVehicle, k))
-            for k in ("TAU_PURSUIT", "KP_A", "KP_HEADING", "KP_LATERAL", "MAX_STEERING_ANGLE")
-        }
-        ctrl |= {k: float(getattr(Vehicle, k)) for k in ("LENGTH", "WIDTH", "MAX_SPEED", "MIN_SPEED")}
         dt = 1 / c["simulation_frequency"]
         obs = u.observation_type
         return cls(
@@ -257,7 +242,7 @@ class Params:
             vehicles_count=int(obs.vehicles_count),
             perception=float(u.PERCEPTION_DISTANCE),
             idm=idm,
-            ctrl=ctrl,
+            ctrl=controller_constants(),
             actions=dict(u.action_type.actions),
         )
 
