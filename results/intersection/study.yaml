@@ -1,0 +1,50 @@
+domain: intersection
+pool: pool.parquet
+pool_sha256: 9830ac12ed93ac50576f36448d7ee54c6da1a84017f97c0ed3e2252494c39ec9
+pool_command: pifuzz fuzz --config intersection --pairs 500 --seed 0 --workers 1 --out pool.parquet
+  (63.5 s at 06f5cf1 on the batched simulator, beside a highway study run)
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
+  and single test files
+verdicts:
+- return
+- return_solved
+- outcome
+intervals: 5
+plan:
+- folder: standard-seed0
+  mode: standard
+  seed: 0
+  verdict: return
+- folder: guided-seed0
+  mode: guided
+  seed: 0
+  verdict: return
+- folder: control-seed0
+  mode: control
+  seed: 0
+  verdict: return
+- folder: standard-seed1
+  mode: standard
+  seed: 1
+  verdict: return
+- folder: guided-seed1
+  mode: guided
+  seed: 1
+  verdict: return
+- folder: control-seed1
+  mode: control
+  seed: 1
+  verdict: return
+- folder: standard-seed2
+  mode: standard
+  seed: 2
+  verdict: return
+- folder: guided-seed2
+  mode: guided
+  seed: 2
+  verdict: return
+- folder: control-seed2
+  mode: control
+  seed: 2
+  verdict: return
+runs: []
