@@ -1,7 +1,7 @@
 """highway-env against the batched highway simulator: env steps per second per core, and one oracle test.
 
     python benchmarks/highway_sim.py [--domain highway|intersection] [--seconds 10] [--repeats 3]
-        [--pool POOL [--pairs N]] [--json OUT]
+        [--pool POOL [--pairs N] [--check 40]] [--equality E] [--policy POLICY] [--json OUT]
 
 Speed. Three ways to step highway (highway-fast-v0's settings, the domain's NumPy Kinematics observation),
 measured in turns (A, B=1, B=64, A, ...) so that all three share the machine's load, in one process, on one
@@ -18,18 +18,20 @@ so that crashes and lane changes happen. It prints env steps/s of each turn, the
 
 ``--domain intersection``: the same three steppers on the ``intersection`` domain (intersection-v0, its
 RegulatedRoad and spawns; ``intersection_sim``), episodes from the reset states of seeds 0..63 to a crash, the
-arrival or the 13 s limit, FASTER with one action in three random (``--pool`` and ``--equality`` are highway's
-only; ``tests/test_intersection_sim.py`` holds the intersection's equality).
+arrival or the 13 s limit, FASTER with one action in three random.
 
-Equality (``--equality E``). E episodes from reset seeds 0..E-1, stepped by highway-env and by the simulator
-side by side with the actions of ``--policy`` (MODULE:FUNCTION, or a checkpoint or run folder: its greedy
-actions; default the heuristic), to the episode's end: the env steps compared, the largest absolute
-observation difference, and the steps whose reward, crash, truncation or state record differ.
+``--policy``: MODULE:FUNCTION, or a checkpoint or ``pifuzz train`` run folder (its newest checkpoint's greedy
+actions). Default: highway's cautious heuristic; on intersection, FASTER (one action in three random in
+``--equality``).
 
-Oracle test (``--pool``). One test of a pool's pairs with the heuristic policy on one worker, N = 5, batch 64,
-early exit, and 20 reset episodes, with ``sim: batched``: its wall time. Then the same test with highway-env
-on the first ``--check`` pairs (default 40): its time per pair, projected to the whole pool, and whether the
-verdicts and returns of those pairs are the same.
+Equality (``--equality E``). E episodes from reset seeds 0..E-1 of ``--domain``, stepped by highway-env and by
+the simulator side by side with the actions of ``--policy``, to the episode's end: the env steps compared, the
+largest absolute observation difference, and the steps whose reward, crash, truncation or state record differ.
+
+Oracle test (``--pool``, a pool of ``--domain``). One test of its pairs with ``--policy`` on one worker, N = 5,
+batch 64, early exit, and 20 reset episodes, with ``sim: batched``: its wall time. Then the same test with
+highway-env on the first ``--check`` pairs (default 40): its time per pair, projected to the whole pool, and
+whether the verdicts and returns of those pairs are the same.
 """
 
 from __future__ import annotations
@@ -43,7 +45,6 @@ import numpy as np
 from provenance import write_json
 
 from pifuzz_rllib.core import domains
-from pifuzz_rllib.core.domains.highway_sim import HighwaySim
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, reset_seeds
 from pifuzz_rllib.examples.heuristics import highway as heuristic
 from pifuzz_rllib.io.pool import read_pool
@@ -87,28 +88,40 @@ def sim_rate(bank: list[dict], size: int, seconds: float) -> float:
     return n / (time.perf_counter() - start)
 
 
+def faster(obs: np.ndarray) -> np.ndarray:
+    """intersection's bar: always FASTER."""
+    return np.full(len(obs), 2)
+
+
+faster.batched = True
+
+
+def chosen_policy(spec: str | None, env):
+    """``--policy`` as a batched policy (greedy), or None for the domain's default."""
+    if spec is None:
+        return None
+    from pifuzz_rllib.cli.common import policy_source
+    from pifuzz_rllib.io.runs import latest_checkpoint
+    from pifuzz_rllib.rllib.policy import resolve
+
+    path = Path(spec)
+    if (path / "checkpoints").is_dir():  # a pifuzz train run folder: its newest checkpoint
+        path = latest_checkpoint(path) or path
+    source = policy_source(str(path) if path.exists() else spec, env)
+    return resolve(source, env.observation_space, env.action_space, greedy=True, seed=0)
+
+
 def equality(episodes: int, spec: str | None) -> dict:
     import pyarrow as pa
 
     from pifuzz_rllib.core.domains.traffic import TRAFFIC_STATE_TYPE
-    from pifuzz_rllib.rllib.policy import resolve
 
-    d = domains.get("highway")
-    env = d.make_env()
-    env.reset(seed=0)
-    if spec is None:
-        policy = heuristic
-    else:
-        from pifuzz_rllib.cli.common import policy_source
-        from pifuzz_rllib.io.runs import latest_checkpoint
-
-        path = Path(spec)
-        if (path / "checkpoints").is_dir():  # a pifuzz train run folder: its newest checkpoint
-            path = latest_checkpoint(path) or path
-        source = policy_source(str(path) if path.exists() else spec, env)
-        policy = resolve(source, env.observation_space, env.action_space, greedy=True, seed=0)
-    sim = HighwaySim(env, 1)
+    d = domains.get(DOMAIN, sim="highway-env")  # the reference, one env
     ref = d.make_env()
+    ref.reset(seed=0)
+    policy = chosen_policy(spec, ref)
+    rng = np.random.default_rng(0)
+    sim = domains.get(DOMAIN, sim="batched").batch(1)
 
     def plain(state):
         return pa.array([state], type=TRAFFIC_STATE_TYPE).to_pylist()[0]
@@ -119,7 +132,7 @@ def equality(episodes: int, spec: str | None) -> dict:
         sim.restore(0, d.snapshot(ref))
         done = False
         while not done:
-            a = np.asarray(policy(obs[None]))[:1]
+            a = np.asarray(actions(obs[None], rng) if policy is None else policy(obs[None]))[:1]
             obs, r, te, tr, _ = ref.step(int(a[0]))
             o2, r2, te2, tr2 = sim.step(np.array([0]), a)
             worst = max(worst, float(np.abs(obs - o2[0]).max()))
@@ -155,15 +168,19 @@ def speed(seconds: float, repeats: int) -> dict:
     return rows
 
 
-def oracle_test(pool_path: str, pairs: int | None, check: int) -> dict:
+def oracle_test(pool_path: str, pairs: int | None, check: int, spec: str | None) -> dict:
     pool = read_pool(pool_path)
+    if pool.domain.name != DOMAIN:
+        raise SystemExit(f"--pool holds {pool.domain.name} pairs; pass --domain {pool.domain.name}")
+    policy = chosen_policy(spec, domains.get(DOMAIN, sim="highway-env").make_env())
+    policy = policy or (heuristic if DOMAIN == "highway" else faster)
     n = len(pool.s) if pairs is None else min(pairs, len(pool.s))
     todo = [(i, pool.s_relaxed[i], pool.s[i]) for i in range(n)]
     settings = OracleSettings(runs=5, batch=64)
     out = {}
     for sim, part in (("batched", todo), ("highway-env", todo[:check])):
-        d = domains.get("highway", **{**pool.domain.options(), "sim": sim})
-        runner = LockstepRunner(d, heuristic, settings)
+        d = domains.get(DOMAIN, **{**pool.domain.options(), "sim": sim})
+        runner = LockstepRunner(d, policy, settings)
         start = time.perf_counter()
         results = runner.test(part)
         resets = runner.reset_returns(reset_seeds(0, 20))
@@ -193,20 +210,18 @@ def main() -> None:
     ap.add_argument("--domain", choices=("highway", "intersection"), default="highway", help="the traffic domain")
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each speed turn")
     ap.add_argument("--repeats", type=int, default=3, help="turns of each stepper")
-    ap.add_argument("--pool", help="a highway pool for the oracle test")
+    ap.add_argument("--pool", help="a pool of --domain for the oracle test")
     ap.add_argument("--pairs", type=int, help="test only the first N pairs of --pool")
     ap.add_argument("--check", type=int, default=40, help="pairs tested with highway-env too")
     ap.add_argument("--equality", type=int, default=0, help="episodes stepped side by side with highway-env")
-    ap.add_argument("--policy", help="the policy of --equality: MODULE:FUNCTION, a checkpoint or a run folder")
+    ap.add_argument("--policy", help="of --equality and --pool: MODULE:FUNCTION, a checkpoint or a run folder")
     ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args()
     global DOMAIN
     DOMAIN = args.domain
-    if DOMAIN != "highway" and (args.pool or args.equality):
-        ap.error("--pool and --equality are for --domain highway")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     rows = speed(args.seconds, args.repeats) if args.repeats else {}
-    test = oracle_test(args.pool, args.pairs, args.check) if args.pool else None
+    test = oracle_test(args.pool, args.pairs, args.check, args.policy) if args.pool else None
     same = equality(args.equality, args.policy) if args.equality else None
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     write_json(args.json, speed=rows, oracle_test=test, equality=same)
