@@ -140,6 +140,22 @@ def test_a_state_outside_the_simulated_scope_is_refused_in_one_line():
         domains.get("highway", sim="jax")
 
 
+def test_a_wrapped_simulated_env_snapshots_restores_and_reseeds_as_a_bare_one():
+    """Gymnasium wrappers forward no attributes, so the domain finds the simulator under them (``unwrapped``)."""
+    import gymnasium as gym
+
+    d = domains.get("highway", sim="batched")
+    state = walked_states([3], relax=False)[0]
+    bare, wrapped = d.make_env(), gym.Wrapper(d.make_env())
+    assert np.array_equal(d.restore(bare, state), d.restore(wrapped, state))
+    d.reseed(bare, 7)
+    d.reseed(wrapped, 7)
+    for _ in range(3):
+        bare.step(1)
+        wrapped.step(1)
+    assert plain(d.snapshot(wrapped)) == plain(d.snapshot(bare)) != plain(state)
+
+
 @pytest.mark.slow
 def test_ten_thousand_steps_over_a_hundred_seeds_and_a_hundred_restored_states_equal_highway_env():
     compared = 0

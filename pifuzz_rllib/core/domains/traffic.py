@@ -328,8 +328,8 @@ class TrafficDomain(Domain):
     def outcome(self, env: gym.Env, reward: float, terminated: bool, truncated: bool, info: dict) -> str:
         """Crashed or left the road / arrived (intersection) or survived the episode (highway) / the
         episode's ``duration`` (intersection)."""
-        if hasattr(env, "sim"):  # a SimEnv
-            return env.sim.outcomes([0], np.array([terminated]))[0]
+        if (sim := simulator_of(env)) is not None:
+            return sim.outcomes([0], np.array([terminated]))[0]
         u = env.unwrapped
         if any(v.crashed for v in u.controlled_vehicles):
             return FAILURE
@@ -346,8 +346,8 @@ class TrafficDomain(Domain):
 
     # -- snapshot / restore ------------------------------------------------
     def snapshot(self, env: gym.Env) -> StateRecord:
-        if hasattr(env, "sim"):  # a SimEnv
-            return env.sim.snapshot(0)
+        if (sim := simulator_of(env)) is not None:
+            return sim.snapshot(0)
         u = env.unwrapped
         road = u.road
         if road.np_random is not u._np_random:
@@ -406,8 +406,8 @@ class TrafficDomain(Domain):
         road.np_random = rng
 
     def _restore(self, env: gym.Env, state: StateRecord) -> Any:
-        if hasattr(env, "sim"):  # a SimEnv
-            return env.sim.restore(0, state)
+        if (sim := simulator_of(env)) is not None:
+            return sim.restore(0, state)
         u = env.unwrapped
         if u.road is None or not was_reset(env):  # build the (static) road network once
             env.reset()
@@ -416,8 +416,8 @@ class TrafficDomain(Domain):
         return wrapped_observation(env, u.observation_type.observe())
 
     def reseed(self, env: gym.Env, seed: int) -> None:
-        if hasattr(env, "sim"):  # a SimEnv
-            env.sim.reseed(0, seed)
+        if (sim := simulator_of(env)) is not None:
+            sim.reseed(0, seed)
             return
         u = env.unwrapped
         rng = np.random.default_rng(seed)
@@ -476,6 +476,12 @@ class SimEnv(gym.Env):
         TrafficDomain._restore(self.domain, self._drawn, self.sim.snapshot(0))
         self._drawn.unwrapped.render_mode = self.render_mode
         return self._drawn.unwrapped.render()
+
+
+def simulator_of(env: gym.Env) -> Any:
+    """The one-slot simulator under ``env`` (a ``SimEnv``, wrapped or not), or None for a highway-env env."""
+    u = env.unwrapped
+    return u.sim if isinstance(u, SimEnv) else None
 
 
 _SCRATCH: dict[Any, Any] = {}
