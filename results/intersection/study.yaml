@@ -1,8 +1,9 @@
 domain: intersection
 pool: pool.parquet
 pool_sha256: 9830ac12ed93ac50576f36448d7ee54c6da1a84017f97c0ed3e2252494c39ec9
-pool_command: pifuzz fuzz --config intersection --pairs 500 --seed 0 --workers 1 --out pool.parquet
-  (63.5 s at 06f5cf1 on the batched simulator, beside a highway study run)
+pool_command: pifuzz fuzz --config intersection --pairs 500 --seed 0 --workers 1 --out
+  pool.parquet (63.5 s at 06f5cf1 on the batched simulator, beside a highway study
+  run)
 machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
   and single test files
 verdicts:
@@ -47,4 +48,14 @@ plan:
   mode: control
   seed: 2
   verdict: return
-runs: []
+runs:
+- folder: standard-seed0
+  command: pifuzz train --config intersection --mode standard --seed 0 --verdict return
+    --pool pool.parquet --out standard-seed0 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 660.3
+  load:
+  - 1.31
+  - 4.66
+  segments: 1
