@@ -59,3 +59,13 @@ runs:
   - 1.31
   - 4.66
   segments: 1
+- folder: guided-seed0
+  command: pifuzz train --config intersection --mode guided --seed 0 --verdict return
+    --pool pool.parquet --out guided-seed0 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 664.0
+  load:
+  - 1.31
+  - 4.66
+  segments: 1
