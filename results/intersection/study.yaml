@@ -69,3 +69,13 @@ runs:
   - 1.31
   - 4.66
   segments: 1
+- folder: control-seed0
+  command: pifuzz train --config intersection --mode control --seed 0 --verdict return
+    --pool pool.parquet --out control-seed0 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 1575.8
+  load:
+  - 2.92
+  - 9.98
+  segments: 1
