@@ -79,3 +79,13 @@ runs:
   - 2.92
   - 9.98
   segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config intersection --mode standard --seed 1 --verdict return
+    --pool pool.parquet --out standard-seed1 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 1580.8
+  load:
+  - 2.92
+  - 9.98
+  segments: 1
