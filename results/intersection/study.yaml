@@ -89,3 +89,13 @@ runs:
   - 2.92
   - 9.98
   segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config intersection --mode guided --seed 1 --verdict return
+    --pool pool.parquet --out guided-seed1 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 772.4
+  load:
+  - 2.56
+  - 5.64
+  segments: 1
