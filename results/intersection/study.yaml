@@ -99,3 +99,13 @@ runs:
   - 2.56
   - 5.64
   segments: 1
+- folder: control-seed1
+  command: pifuzz train --config intersection --mode control --seed 1 --verdict return
+    --pool pool.parquet --out control-seed1 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 778.8
+  load:
+  - 2.56
+  - 5.64
+  segments: 1
