@@ -109,3 +109,13 @@ runs:
   - 2.56
   - 5.64
   segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config intersection --mode guided --seed 2 --verdict return
+    --pool pool.parquet --out guided-seed2 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 762.4
+  load:
+  - 3.3
+  - 4.74
+  segments: 1
