@@ -119,3 +119,13 @@ runs:
   - 3.3
   - 4.74
   segments: 1
+- folder: standard-seed2
+  command: pifuzz train --config intersection --mode standard --seed 2 --verdict return
+    --pool pool.parquet --out standard-seed2 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 778.6
+  load:
+  - 3.3
+  - 4.92
+  segments: 1
