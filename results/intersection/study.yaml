@@ -129,3 +129,13 @@ runs:
   - 3.3
   - 4.92
   segments: 1
+- folder: control-seed2
+  command: pifuzz train --config intersection --mode control --seed 2 --verdict return
+    --pool pool.parquet --out control-seed2 --quiet
+  commit: 845780a
+  date: '2026-12-24'
+  wall_seconds: 624.0
+  load:
+  - 1.39
+  - 4.92
+  segments: 1
