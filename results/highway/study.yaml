@@ -46,4 +46,14 @@ plan:
   mode: control
   seed: 2
   verdict: return
-runs: []
+runs:
+- folder: standard-seed0
+  command: pifuzz train --config highway --mode standard --seed 0 --verdict return
+    --pool pool.parquet --out standard-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-24'
+  wall_seconds: 636.3
+  load:
+  - 1.33
+  - 3.51
+  segments: 1
