@@ -57,3 +57,13 @@ runs:
   - 1.33
   - 3.51
   segments: 1
+- folder: guided-seed0
+  command: pifuzz train --config highway --mode guided --seed 0 --verdict return --pool
+    pool.parquet --out guided-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-24'
+  wall_seconds: 846.6
+  load:
+  - 1.39
+  - 6.86
+  segments: 1
