@@ -67,3 +67,13 @@ runs:
   - 1.39
   - 6.86
   segments: 1
+- folder: control-seed0
+  command: pifuzz train --config highway --mode control --seed 0 --verdict return
+    --pool pool.parquet --out control-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 600.2
+  load:
+  - 1.78
+  - 3.56
+  segments: 1
