@@ -77,3 +77,13 @@ runs:
   - 1.78
   - 3.56
   segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config highway --mode standard --seed 1 --verdict return
+    --pool pool.parquet --out standard-seed1 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 488.2
+  load:
+  - 1.53
+  - 3.21
+  segments: 1
