@@ -87,3 +87,13 @@ runs:
   - 1.53
   - 3.21
   segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config highway --mode guided --seed 1 --verdict return --pool
+    pool.parquet --out guided-seed1 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 586.2
+  load:
+  - 1.35
+  - 4.51
+  segments: 1
