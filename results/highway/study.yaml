@@ -46,4 +46,54 @@ plan:
   mode: control
   seed: 2
   verdict: return
-runs: []
+runs:
+- folder: standard-seed0
+  command: pifuzz train --config highway --mode standard --seed 0 --verdict return
+    --pool pool.parquet --out standard-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-24'
+  wall_seconds: 636.3
+  load:
+  - 1.33
+  - 3.51
+  segments: 1
+- folder: guided-seed0
+  command: pifuzz train --config highway --mode guided --seed 0 --verdict return --pool
+    pool.parquet --out guided-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-24'
+  wall_seconds: 846.6
+  load:
+  - 1.39
+  - 6.86
+  segments: 1
+- folder: control-seed0
+  command: pifuzz train --config highway --mode control --seed 0 --verdict return
+    --pool pool.parquet --out control-seed0 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 600.2
+  load:
+  - 1.78
+  - 3.56
+  segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config highway --mode standard --seed 1 --verdict return
+    --pool pool.parquet --out standard-seed1 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 488.2
+  load:
+  - 1.53
+  - 3.21
+  segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config highway --mode guided --seed 1 --verdict return --pool
+    pool.parquet --out guided-seed1 --quiet
+  commit: '9442002'
+  date: '2026-12-25'
+  wall_seconds: 586.2
+  load:
+  - 1.35
+  - 4.51
+  segments: 1
