@@ -2,8 +2,8 @@ domain: highway
 pool: pool.parquet
 pool_sha256: 3bd97afa12d6812e42295a455e37b959e5a013ecf23f05daa4eafa315837a2ef
 pool_command: pifuzz fuzz --config highway --pairs 1000 --seed 0 --out pool.parquet
-machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
-  and single test files
+machine: 2 cores (AMD EPYC), 24 GiB, no GPU; one run at a time (--parallel 1), beside
+  code work, single test files and the equality benchmark
 verdicts:
 - return
 - return_solved
