@@ -39,7 +39,6 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 from provenance import write_json
@@ -101,12 +100,10 @@ def chosen_policy(spec: str | None, env):
     if spec is None:
         return None
     from pifuzz_rllib.cli.common import policy_source
-    from pifuzz_rllib.io.runs import latest_checkpoint
+    from pifuzz_rllib.io.runs import policy_path
     from pifuzz_rllib.rllib.policy import resolve
 
-    path = Path(spec)
-    if (path / "checkpoints").is_dir():  # a pifuzz train run folder: its newest checkpoint
-        path = latest_checkpoint(path) or path
+    path = policy_path(spec)
     source = policy_source(str(path) if path.exists() else spec, env)
     return resolve(source, env.observation_space, env.action_space, greedy=True, seed=0)
 

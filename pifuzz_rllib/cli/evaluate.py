@@ -60,11 +60,9 @@ def _scored_policy(args: argparse.Namespace):
     """(run config, policy source, name) of ``pifuzz score``'s POLICY: a run folder (its newest checkpoint), a
     checkpoint, or MODULE:FUNCTION; the config is the checkpoint's own unless ``--config`` is given."""
     from pifuzz_rllib.core.config import load_config
-    from pifuzz_rllib.io.runs import CONFIG, latest_checkpoint
+    from pifuzz_rllib.io.runs import CONFIG, policy_path
 
-    spec = Path(args.policy)
-    if (spec / "checkpoints").is_dir():
-        spec = latest_checkpoint(spec) or spec
+    spec = policy_path(args.policy)
     if args.config:
         config = load_config(args.config)
     elif (spec / CONFIG).is_file():

@@ -212,6 +212,14 @@ def latest_checkpoint(out: Path) -> Path | None:
     return found[-1] if found else None
 
 
+def policy_path(spec: str | Path) -> Path:
+    """What a policy argument names on disk: a run folder's newest checkpoint, else the path as given."""
+    path = Path(spec)
+    if (path / CHECKPOINTS).is_dir():
+        return latest_checkpoint(path) or path
+    return path
+
+
 def partial_checkpoints(out: Path) -> list[Path]:
     """The dot-named folders of checkpoints whose writing did not finish (a full disk, a killed run)."""
     return sorted((Path(out) / CHECKPOINTS).glob(".iteration_*.tmp"))
