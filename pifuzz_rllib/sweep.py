@@ -25,23 +25,12 @@ from pifuzz_rllib.core.config import RunConfig, validate
 from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.io.atomic import write_text
 from pifuzz_rllib.io.runs import latest_checkpoint
-from pifuzz_rllib.training import GuidedTraining
+from pifuzz_rllib.training import SCALARS, GuidedTraining
 
 TUNE_FOLDER = "tune"  # Tune's experiment state, inside the sweep's storage folder
 SWEEP_FILE = "sweep.yaml"  # what the sweep runs, so --resume runs the same
 SMOKE_PAIRS = 20
-REPORTED = (
-    "iteration",
-    "env_steps",
-    "episode_return_mean",
-    "ordinary_return_mean",
-    "p_star",
-    "bug_starts",
-    "bug_start_steps",
-    "c_unique",
-    "c_total",
-    "tests_in_flight",
-)
+REPORTED = ("iteration", "env_steps", *SCALARS, "tests_in_flight")
 # --smoke caps these hyperparameters where a config sets them (PPO's batch and epochs; DQN's learning start).
 SMOKE_CAPS = {
     "train_batch_size_per_learner": 256,

@@ -100,6 +100,17 @@ from pifuzz_rllib.rllib.policy import PolicySnapshot, snapshot_arrays, snapshot_
 from pifuzz_rllib.rllib.replay import restore_replay, save_replay
 
 log = logging.getLogger("pifuzz")
+
+# The train log's per-iteration figures that TensorBoard and a Tune sweep report.
+SCALARS = (
+    "episode_return_mean",
+    "ordinary_return_mean",
+    "p_star",
+    "bug_starts",
+    "bug_start_steps",
+    "c_unique",
+    "c_total",
+)
 STORE_TIMEOUT = 60.0  # seconds the C view may take to answer before it counts as lost
 
 
@@ -249,15 +260,7 @@ class GuidedTraining:
             self._save(self.out)
         else:
             self._write_train_log(self.out)
-        for key in (
-            "episode_return_mean",
-            "ordinary_return_mean",
-            "p_star",
-            "bug_starts",
-            "bug_start_steps",
-            "c_unique",
-            "c_total",
-        ):
+        for key in SCALARS:
             self.tb.add_scalar(f"pifuzz/{key}", row[key], self.iteration)
         if checkpoint_due:
             self.checkpoint()

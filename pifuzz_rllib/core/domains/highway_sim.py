@@ -804,6 +804,24 @@ def grown(t: Traffic, vehicles: int, depth: int = 1) -> Traffic:
     return bigger
 
 
+def start_slot(t: Traffic, slot: int, state: StateRecord) -> None:
+    """Empty env ``slot`` of ``t`` and set its per-env fields (ego, its speeds, time) from record ``state``.
+
+    ``ValueError`` if the ego's target speeds are not as many as ``t`` holds."""
+    ego = int(state["controlled"][0])
+    rec = state["vehicles"][ego]
+    speeds = np.asarray(rec["target_speeds"], dtype=np.float64)
+    if speeds.shape != t.target_speeds.shape[1:]:
+        raise ValueError(f"the ego's target speeds {speeds.tolist()} are not {t.target_speeds.shape[1]} values")
+    for a in t.per_vehicle().values():
+        a[slot] = 0
+    t.ego[slot] = ego
+    t.speed_index[slot] = int(rec["speed_index"])
+    t.target_speeds[slot] = speeds
+    t.time[slot] = float(state["time"])
+    t.steps[slot] = int(state["steps"])
+
+
 class Slots:
     """What a batched simulator's slots share: ``restore`` is ``load``, ``reseed``, ``observe``."""
 
@@ -847,12 +865,7 @@ class HighwaySim(Slots):
         vehicles = state["vehicles"]
         self._grow(len(vehicles))
         t, n = self.t, len(vehicles)
-        ego = int(state["controlled"][0])
-        speeds = np.asarray(vehicles[ego]["target_speeds"], dtype=np.float64)
-        if speeds.shape != t.target_speeds.shape[1:]:
-            raise ValueError(f"the ego's target speeds {speeds.tolist()} are not {t.target_speeds.shape[1]} values")
-        for a in t.per_vehicle().values():
-            a[slot] = 0
+        start_slot(t, slot, state)
         col = np.arange(n)
         t.alive[slot, col] = True
         t.x[slot, col] = [float(v["position"][0]) for v in vehicles]
@@ -874,11 +887,6 @@ class HighwaySim(Slots):
         t.timer[slot, col] = [0.0 if v["timer"] is None else float(v["timer"]) for v in vehicles]
         t.lane_change[slot, col] = [bool(v["enable_lane_change"]) for v in vehicles]
         t.delta[slot, col] = [p.idm["DELTA"] if v["delta"] is None else float(v["delta"]) for v in vehicles]
-        t.ego[slot] = ego
-        t.speed_index[slot] = int(vehicles[ego]["speed_index"])
-        t.target_speeds[slot] = speeds
-        t.time[slot] = float(state["time"])
-        t.steps[slot] = int(state["steps"])
         self.records[slot] = state
 
     def snapshot(self, slot: int) -> StateRecord:

@@ -59,6 +59,7 @@ from pifuzz_rllib.core.domains.highway_sim import (
     py_max,
     py_min,
     speed_to_index,
+    start_slot,
     steering_control,
     upper_pairs,
     wrap_to_pi,
@@ -855,19 +856,9 @@ class IntersectionSim(Slots):
         depth = max([len(v["route"] or []) for v in vehicles] + [ROUTE_DEPTH])
         self._room(len(vehicles) + 1, depth)
         t = self.t
-        ego = int(state["controlled"][0])
-        speeds = np.asarray(vehicles[ego]["target_speeds"], dtype=np.float64)
-        if speeds.shape != t.target_speeds.shape[1:]:
-            raise ValueError(f"the ego's target speeds {speeds.tolist()} are not {t.target_speeds.shape[1]} values")
-        for a in t.per_vehicle().values():
-            a[slot] = 0
+        start_slot(t, slot, state)
         for k, v in enumerate(vehicles):
             put_vehicle(t, self.net, slot, k, v)
-        t.ego[slot] = ego
-        t.speed_index[slot] = int(vehicles[ego]["speed_index"])
-        t.target_speeds[slot] = speeds
-        t.time[slot] = float(state["time"])
-        t.steps[slot] = int(state["steps"])
         t.road_steps[slot] = int(state["road_steps"])
         self.rngs[slot] = rng_from_record(state["rng"])
         self.extra[slot] = {"done": bool(state["done"]), "elapsed_steps": int(state["elapsed_steps"])}

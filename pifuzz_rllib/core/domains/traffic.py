@@ -179,6 +179,18 @@ def _floats(x: Any) -> np.ndarray:
     return np.array([float(v) for v in x], dtype=np.float64)
 
 
+# Record field -> its Python type, for the optional ones.
+_OPTIONAL_TYPE = {
+    "timer": float,
+    "enable_lane_change": bool,
+    "delta": float,
+    "speed_index": int,
+    "is_yielding": bool,
+    "yield_timer": int,
+    "target_speeds": _floats,
+}
+
+
 def vehicle_record(v: Any, allowed: dict[str, type]) -> dict[str, Any]:
     """The state of one vehicle as a ``VEHICLE_TYPE`` record (raises on unknown state)."""
     path = class_path(type(v))
@@ -218,17 +230,8 @@ def vehicle_record(v: Any, allowed: dict[str, type]) -> dict[str, Any]:
         "has_color": "color" in attrs,
         "color": None if attrs.get("color") is None else _floats(attrs["color"]),
     }
-    conv = {
-        "timer": float,
-        "enable_lane_change": bool,
-        "delta": float,
-        "speed_index": int,
-        "is_yielding": bool,
-        "yield_timer": int,
-        "target_speeds": _floats,
-    }
     for attr, field in _OPTIONAL.items():
-        rec[field] = conv[field](attrs[attr]) if attr in attrs else None
+        rec[field] = _OPTIONAL_TYPE[field](attrs[attr]) if attr in attrs else None
     return rec
 
 
@@ -249,20 +252,11 @@ def build_vehicle(road: Any, rec: dict[str, Any], allowed: dict[str, type]) -> A
     v.check_collisions, v.collidable = bool(rec["check_collisions"]), bool(rec["collidable"])
     v.solid = bool(rec["solid"])
     v.prediction_type = str(rec["prediction_type"])
-    conv = {
-        "timer": float,
-        "enable_lane_change": bool,
-        "delta": float,
-        "speed_index": int,
-        "is_yielding": bool,
-        "yield_timer": int,
-        "target_speeds": _floats,
-    }
     for attr, field in _OPTIONAL.items():
         if rec[field] is None:
             vars(v).pop(attr, None)
         else:
-            setattr(v, attr, conv[field](rec[field]))
+            setattr(v, attr, _OPTIONAL_TYPE[field](rec[field]))
     vars(v).pop("color", None)
     if rec["has_color"]:
         v.color = None if rec["color"] is None else tuple(float(c) for c in rec["color"])
