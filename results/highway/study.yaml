@@ -97,3 +97,13 @@ runs:
   - 1.35
   - 4.51
   segments: 1
+- folder: control-seed1
+  command: pifuzz train --config highway --mode control --seed 1 --verdict return
+    --pool pool.parquet --out control-seed1 --quiet
+  commit: 9442002, 057af29
+  date: '2026-12-25'
+  wall_seconds: 839.4
+  load:
+  - 0.74
+  - 7.87
+  segments: 2
