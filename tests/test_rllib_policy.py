@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import pickle
 
 import gymnasium as gym
@@ -349,3 +350,30 @@ def test_a_snapshot_of_another_module_is_refused_in_one_line(ppo_cartpole, dqn_c
         rows[0]["dtype"] = dtype
         with pytest.raises(PifuzzError, match="only numeric arrays are read"):
             snapshot_from_table(snapshot_from_algorithm(ppo_cartpole), pa.Table.from_pylist(rows, TENSOR_SCHEMA), "s")
+
+
+def test_rllibs_own_rlmodule_config_notice_is_dropped_and_other_notices_kept():
+    from ray._common.deprecation import deprecation_warning
+    from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    import pifuzz_rllib.rllib  # noqa: F401  (installs the filter)
+
+    seen: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: seen.append(record.getMessage())
+    logger = logging.getLogger("ray._common.deprecation")
+    logger.addHandler(handler)
+    try:
+        spec = RLModuleSpec(
+            module_class=DefaultPPOTorchRLModule,
+            observation_space=gym.spaces.Box(-1.0, 1.0, (3,)),
+            action_space=gym.spaces.Discrete(2),
+            model_config={"fcnet_hiddens": [8]},
+        )
+        spec.build()
+        deprecation_warning(old="some_other_api")
+    finally:
+        logger.removeHandler(handler)
+    assert not any("RLModuleConfig" in m for m in seen)
+    assert any("some_other_api" in m for m in seen)
