@@ -107,3 +107,13 @@ runs:
   - 0.74
   - 7.87
   segments: 2
+- folder: standard-seed2
+  command: pifuzz train --config highway --mode standard --seed 2 --verdict return
+    --pool pool.parquet --out standard-seed2 --quiet
+  commit: 057af29
+  date: '2026-12-25'
+  wall_seconds: 606.2
+  load:
+  - 1.58
+  - 3.76
+  segments: 1
