@@ -117,3 +117,13 @@ runs:
   - 1.58
   - 3.76
   segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config highway --mode guided --seed 2 --verdict return --pool
+    pool.parquet --out guided-seed2 --quiet
+  commit: 057af29
+  date: '2026-12-25'
+  wall_seconds: 568.2
+  load:
+  - 1.86
+  - 3.84
+  segments: 1
