@@ -127,3 +127,13 @@ runs:
   - 1.86
   - 3.84
   segments: 1
+- folder: control-seed2
+  command: pifuzz train --config highway --mode control --seed 2 --verdict return
+    --pool pool.parquet --out control-seed2 --quiet
+  commit: 057af29
+  date: '2026-12-25'
+  wall_seconds: 634.3
+  load:
+  - 1.47
+  - 3.3
+  segments: 1
