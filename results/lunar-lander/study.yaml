@@ -66,6 +66,11 @@ runs:
   commit: 654c8af
   date: '2026-12-17'
   wall_seconds: 4591.0
+  reproductions:
+  - commit: 7a7bc88
+    date: '2026-12-25'
+    wall_seconds: 1200.7
+    equal: true
 - folder: standard-seed2
   command: pifuzz train --config lunar-lander --mode standard --seed 2 --verdict return_solved
     --pool lunar-guard.parquet --out lunar/standard-seed2 --quiet
