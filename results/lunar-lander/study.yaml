@@ -60,6 +60,11 @@ runs:
   commit: 654c8af
   date: '2026-12-17'
   wall_seconds: 2260.0
+  reproductions:
+  - commit: 7a7bc88
+    date: '2026-12-25'
+    wall_seconds: 1208.3
+    equal: true
 - folder: standard-seed1
   command: pifuzz train --config lunar-lander --mode standard --seed 1 --verdict return_solved
     --pool lunar-guard.parquet --out lunar/standard-seed1 --quiet
