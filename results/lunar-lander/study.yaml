@@ -82,6 +82,11 @@ runs:
   commit: 654c8af
   date: '2026-12-17'
   wall_seconds: 4621.0
+  reproductions:
+  - commit: 7a7bc88
+    date: '2026-12-25'
+    wall_seconds: 1213.9
+    equal: true
 - folder: guided-return-seed1
   command: pifuzz train --config lunar-lander --mode guided --seed 1 --verdict return
     --pool lunar-guard.parquet --out guided-return-seed1 --quiet
