@@ -54,6 +54,11 @@ runs:
   commit: 654c8af
   date: '2026-12-17'
   wall_seconds: 4601.0
+  reproductions:
+  - commit: 7a7bc88
+    date: '2026-12-25'
+    wall_seconds: 1255.3
+    equal: true
 - folder: standard-seed0
   command: pifuzz train --config lunar-lander --mode standard --seed 0 --verdict return_solved
     --pool lunar-guard.parquet --out lunar/standard-seed0 --quiet
