@@ -301,3 +301,13 @@ runs:
   - 4.33
   - 8.08
   segments: 1
+- folder: control-seed5
+  command: pifuzz train --config goto-object --mode control --seed 5 --verdict return
+    --pool pool.parquet --out control-seed5 --quiet
+  commit: 3cc0b7b
+  date: '2026-12-25'
+  wall_seconds: 680.5
+  load:
+  - 0.95
+  - 7.9
+  segments: 1
