@@ -311,3 +311,13 @@ runs:
   - 0.95
   - 7.9
   segments: 1
+- folder: standard-seed6
+  command: pifuzz train --config goto-object --mode standard --seed 6 --verdict return
+    --pool pool.parquet --out standard-seed6 --quiet
+  commit: 3cc0b7b
+  date: '2026-12-25'
+  wall_seconds: 689.2
+  load:
+  - 0.95
+  - 7.9
+  segments: 1
