@@ -321,3 +321,13 @@ runs:
   - 0.95
   - 7.9
   segments: 1
+- folder: guided-seed6
+  command: pifuzz train --config goto-object --mode guided --seed 6 --verdict return
+    --pool pool.parquet --out guided-seed6 --quiet
+  commit: d8af443
+  date: '2026-12-25'
+  wall_seconds: 666.5
+  load:
+  - 2.13
+  - 7.92
+  segments: 1
