@@ -331,3 +331,13 @@ runs:
   - 2.13
   - 7.92
   segments: 1
+- folder: control-seed6
+  command: pifuzz train --config goto-object --mode control --seed 6 --verdict return
+    --pool pool.parquet --out control-seed6 --quiet
+  commit: d8af443
+  date: '2026-12-25'
+  wall_seconds: 673.5
+  load:
+  - 2.13
+  - 7.92
+  segments: 1
