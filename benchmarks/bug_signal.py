@@ -38,16 +38,9 @@ from pifuzz_rllib.core.errors import PifuzzError
 from pifuzz_rllib.core.oracle import VERDICTS, TestResult
 from pifuzz_rllib.distributed.oracle_workers import Oracle
 from pifuzz_rllib.distributed.session import start_ray
+from pifuzz_rllib.examples.heuristics import constant
 from pifuzz_rllib.io.pool import read_pool
 from pifuzz_rllib.io.results import read_log
-
-
-def constant(action: int):
-    def policy(obs):
-        return np.full(len(obs), action, dtype=np.int64)
-
-    policy.batched = True
-    return policy
 
 
 def uniform(n: int, seed: int):

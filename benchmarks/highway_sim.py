@@ -46,6 +46,7 @@ from provenance import write_json
 from pifuzz_rllib.core import domains
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, reset_seeds
 from pifuzz_rllib.examples.heuristics import highway as heuristic
+from pifuzz_rllib.examples.heuristics import intersection_faster
 from pifuzz_rllib.io.pool import read_pool
 
 DOMAIN = "highway"  # --domain
@@ -85,14 +86,6 @@ def sim_rate(bank: list[dict], size: int, seconds: float) -> float:
             obs[j] = sim.restore(j, bank[k % len(bank)])
             k += 1
     return n / (time.perf_counter() - start)
-
-
-def faster(obs: np.ndarray) -> np.ndarray:
-    """intersection's bar: always FASTER."""
-    return np.full(len(obs), 2)
-
-
-faster.batched = True
 
 
 def chosen_policy(spec: str | None, env):
@@ -170,7 +163,7 @@ def oracle_test(pool_path: str, pairs: int | None, check: int, spec: str | None)
     if pool.domain.name != DOMAIN:
         raise SystemExit(f"--pool holds {pool.domain.name} pairs; pass --domain {pool.domain.name}")
     policy = chosen_policy(spec, domains.get(DOMAIN, sim="highway-env").make_env())
-    policy = policy or (heuristic if DOMAIN == "highway" else faster)
+    policy = policy or (heuristic if DOMAIN == "highway" else intersection_faster)
     n = len(pool.s) if pairs is None else min(pairs, len(pool.s))
     todo = [(i, pool.s_relaxed[i], pool.s[i]) for i in range(n)]
     settings = OracleSettings(runs=5, batch=64)

@@ -21,6 +21,7 @@ from provenance import write_json
 
 from pifuzz_rllib.core.config import load_config
 from pifuzz_rllib.core.oracle import LockstepRunner, OracleSettings, reset_seeds
+from pifuzz_rllib.examples.heuristics import constant
 
 
 def score(domain, policy, seed: int, episodes: int) -> tuple[float, float, int]:
@@ -35,7 +36,7 @@ def constants(run, episodes: int) -> list[dict]:
     rows = []
     print("| action | return ± sem | failures |\n|---|---|---|")
     for a in range(n):
-        mean, sem, failures = score(domain, lambda obs, a=a: np.full(len(obs), a), run.seed, episodes)
+        mean, sem, failures = score(domain, constant(a), run.seed, episodes)
         print(f"| {a} | {mean:.2f} ± {sem:.2f} | {failures} of {episodes} |")
         rows.append({"action": a, "return": mean, "sem": sem, "failures": failures})
     return rows

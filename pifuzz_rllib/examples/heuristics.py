@@ -1,10 +1,14 @@
-"""Gymnasium's hand-written controllers, as ``obs -> action`` policies for ``pifuzz test --policy``.
+"""Hand-written controllers, as ``obs -> action`` policies for ``pifuzz test --policy`` and ``pifuzz score``.
 
 They read the raw observation vector, which the lunar-lander domain keeps
 unchanged, and name it in ``domains``: ``pifuzz test`` refuses them on a
 pool of another domain.
 
     pifuzz test --pool lunar-pool.parquet --policy pifuzz_rllib.examples.heuristics:lunar_lander --out r.parquet
+
+The constant policies are the bars a learned traffic policy has to clear (RESULTS.md):
+
+    pifuzz score pifuzz_rllib.examples.heuristics:intersection_faster --config intersection --episodes 30
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import types
 
 import numpy as np
 from gymnasium.envs.box2d.lunar_lander import heuristic
+from highway_env.envs.common.action import DiscreteMetaAction
 
 _DISCRETE = types.SimpleNamespace(unwrapped=types.SimpleNamespace(continuous=False))
 
@@ -38,3 +43,23 @@ def highway(obs: np.ndarray) -> np.ndarray:
 
 highway.batched = True
 highway.domains = ("highway",)
+
+
+def constant(action: int, *domains: str):
+    """A batched policy that always plays ``action``; ``domains`` (none: any) as the other policies here."""
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return np.full(len(obs), action, dtype=np.int64)
+
+    policy.batched = True
+    if domains:
+        policy.domains = domains
+    return policy
+
+
+def _meta_action(actions: dict[int, str], name: str) -> int:
+    return next(index for index, label in actions.items() if label == name)
+
+
+highway_slower = constant(_meta_action(DiscreteMetaAction.ACTIONS_ALL, "SLOWER"), "highway")
+intersection_faster = constant(_meta_action(DiscreteMetaAction.ACTIONS_LONGI, "FASTER"), "intersection")
