@@ -3,11 +3,11 @@ name: lunar-lander-solvable
 pooled: false
 pool: pool.parquet
 pool_sha256: 37c4a4d8aee183a08e56ac7dee2d1940625bd1ea2e2e9721edd2d4ccb7e696de
-pool_command: python benchmarks/solvable_fuzz.py --pairs 1000 --workers 2 --seconds 3600
-  --searches solvable --out-dir DIR (pifuzz fuzz --config lunar-lander --search solvable
-  --solvable-by pifuzz_rllib.examples.heuristics:lunar_lander --workers 2 --seed 0 --seconds
-  3600; the largest solvable pool the search built in one hour, 146 pairs, at e24b1c8 on
-  nearly quiet cores)
+pool_command: python benchmarks/solvable_fuzz.py --pairs 1000 --workers 2 --seconds
+  3600 --searches solvable --out-dir DIR (pifuzz fuzz --config lunar-lander --search
+  solvable --solvable-by pifuzz_rllib.examples.heuristics:lunar_lander --workers 2
+  --seed 0 --seconds 3600; the largest solvable pool the search built in one hour,
+  146 pairs, at e24b1c8 on nearly quiet cores)
 machine: 2 cores (AMD EPYC), 24 GiB, no GPU; two runs at a time, beside code work
   and single test files
 verdicts:
@@ -52,4 +52,14 @@ plan:
   mode: control
   seed: 2
   verdict: return_solved
-runs: []
+runs:
+- folder: standard-seed0
+  command: pifuzz train --config lunar-lander --mode standard --seed 0 --verdict return_solved
+    --pool pool.parquet --out standard-seed0 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1827.2
+  load:
+  - 1.08
+  - 8.7
+  segments: 1
