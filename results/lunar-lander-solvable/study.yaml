@@ -63,3 +63,13 @@ runs:
   - 1.08
   - 8.7
   segments: 1
+- folder: guided-seed0
+  command: pifuzz train --config lunar-lander --mode guided --seed 0 --verdict return_solved
+    --pool pool.parquet --out guided-seed0 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1835.7
+  load:
+  - 1.08
+  - 8.7
+  segments: 1
