@@ -73,3 +73,13 @@ runs:
   - 1.08
   - 8.7
   segments: 1
+- folder: standard-seed1
+  command: pifuzz train --config lunar-lander --mode standard --seed 1 --verdict return_solved
+    --pool pool.parquet --out standard-seed1 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1597.1
+  load:
+  - 3.57
+  - 11.4
+  segments: 1
