@@ -83,3 +83,13 @@ runs:
   - 3.57
   - 11.4
   segments: 1
+- folder: control-seed0
+  command: pifuzz train --config lunar-lander --mode control --seed 0 --verdict return_solved
+    --pool pool.parquet --out control-seed0 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1608.8
+  load:
+  - 3.57
+  - 11.4
+  segments: 1
