@@ -93,3 +93,13 @@ runs:
   - 3.57
   - 11.4
   segments: 1
+- folder: guided-seed1
+  command: pifuzz train --config lunar-lander --mode guided --seed 1 --verdict return_solved
+    --pool pool.parquet --out guided-seed1 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1327.7
+  load:
+  - 3.88
+  - 10.32
+  segments: 1
