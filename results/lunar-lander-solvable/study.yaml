@@ -103,3 +103,13 @@ runs:
   - 3.88
   - 10.32
   segments: 1
+- folder: control-seed1
+  command: pifuzz train --config lunar-lander --mode control --seed 1 --verdict return_solved
+    --pool pool.parquet --out control-seed1 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1724.2
+  load:
+  - 3.84
+  - 10.32
+  segments: 1
