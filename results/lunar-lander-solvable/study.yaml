@@ -113,3 +113,13 @@ runs:
   - 3.84
   - 10.32
   segments: 1
+- folder: standard-seed2
+  command: pifuzz train --config lunar-lander --mode standard --seed 2 --verdict return_solved
+    --pool pool.parquet --out standard-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1765.9
+  load:
+  - 4.29
+  - 8.05
+  segments: 1
