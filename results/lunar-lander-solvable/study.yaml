@@ -123,3 +123,13 @@ runs:
   - 4.29
   - 8.05
   segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config lunar-lander --mode guided --seed 2 --verdict return_solved
+    --pool pool.parquet --out guided-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 2028.8
+  load:
+  - 4.3
+  - 8.05
+  segments: 1
