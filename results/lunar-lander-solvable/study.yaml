@@ -133,3 +133,13 @@ runs:
   - 4.3
   - 8.05
   segments: 1
+- folder: control-seed2
+  command: pifuzz train --config lunar-lander --mode control --seed 2 --verdict return_solved
+    --pool pool.parquet --out control-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1360.8
+  load:
+  - 2.09
+  - 7.47
+  segments: 1
