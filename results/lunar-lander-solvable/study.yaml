@@ -113,3 +113,33 @@ runs:
   - 3.84
   - 10.32
   segments: 1
+- folder: standard-seed2
+  command: pifuzz train --config lunar-lander --mode standard --seed 2 --verdict return_solved
+    --pool pool.parquet --out standard-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1765.9
+  load:
+  - 4.29
+  - 8.05
+  segments: 1
+- folder: guided-seed2
+  command: pifuzz train --config lunar-lander --mode guided --seed 2 --verdict return_solved
+    --pool pool.parquet --out guided-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 2028.8
+  load:
+  - 4.3
+  - 8.05
+  segments: 1
+- folder: control-seed2
+  command: pifuzz train --config lunar-lander --mode control --seed 2 --verdict return_solved
+    --pool pool.parquet --out control-seed2 --quiet
+  commit: c29fcb7
+  date: '2026-12-25'
+  wall_seconds: 1360.8
+  load:
+  - 2.09
+  - 7.47
+  segments: 1
