@@ -12,7 +12,8 @@ from pifuzz_rllib.examples.heuristics import constant, highway_slower, intersect
 
 
 @pytest.mark.parametrize(
-    ("name", "policy", "label"), [("highway", highway_slower, "SLOWER"), ("intersection", intersection_faster, "FASTER")]
+    ("name", "policy", "label"),
+    [("highway", highway_slower, "SLOWER"), ("intersection", intersection_faster, "FASTER")],
 )
 def test_traffic_bar_plays_its_named_meta_action(name, policy, label):
     env = domains.get(name, sim="highway-env").make_env()
