@@ -36,6 +36,7 @@ import os
 import shlex
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -113,6 +114,25 @@ def status(study_path: Path, work: Path | None = None) -> list[RunState]:
     study_dir, study = read_study(study_path)
     work = default_work(study) if work is None else work
     return [run_state(study_dir, study, work, p) for p in study.plan]
+
+
+def remaining_seconds(states: list[RunState], study: Study) -> dict[str, float] | None:
+    """Run time left per mode: each run not done costs the median wall time of the study's finished runs of its
+    mode (of all its finished runs if none of that mode has finished), a partial run only its share of iterations
+    still to go. ``None`` if runs remain and none has finished."""
+    mode_of = {p.folder: p.mode for p in study.plan}
+    walls = [(mode_of.get(r.folder), r.wall_seconds) for r in study.runs]
+    left: dict[str, float] = {}
+    for s in states:
+        if s.status == "done":
+            continue
+        mode = s.planned.mode
+        known = [w for m, w in walls if m == mode] or [w for _, w in walls]
+        if not known:
+            return None
+        todo = 1.0 - s.iteration / s.iterations if s.status == "partial" and s.iterations else 1.0
+        left[mode] = left.get(mode, 0.0) + statistics.median(known) * todo
+    return left
 
 
 def default_work(study: Study) -> Path:

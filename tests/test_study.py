@@ -24,7 +24,8 @@ from pifuzz_rllib.core.fuzzer import fuzz
 from pifuzz_rllib.io.pool import write_pool
 from pifuzz_rllib.io.results import read_log
 from pifuzz_rllib.io.runs import TRAIN_TIMING, read_train_log, write_train_log
-from pifuzz_rllib.study import LEDGER, Difference, first_difference, rerun_command, status
+from pifuzz_rllib.results import PlannedRun, Study, StudyRun
+from pifuzz_rllib.study import LEDGER, Difference, RunState, first_difference, remaining_seconds, rerun_command, status
 
 TINY = {  # a few seconds an iteration on 2 CPUs; a checkpoint every 2 of 4 iterations, a test every 2
     "base": "dynamic-obstacles",
@@ -339,3 +340,54 @@ def test_a_work_folder_not_made_by_a_reproduction_is_refused_before_any_run(tmp_
     assert main(["study", "reproduce", str(study), "nowhere-seed9", "--work", str(tmp_path)]) == EXIT_BAD_INPUT
     assert "nowhere-seed9: not a recorded run" in capsys.readouterr().err
     assert study.read_text() == before
+
+
+def small_study(walls: dict[str, float]) -> Study:
+    """Three standard, two guided and one control run planned; ``walls`` the finished ones' wall times."""
+    plan = [("s0", "standard"), ("s1", "standard"), ("s2", "standard"), ("g0", "guided"), ("g1", "guided")]
+    plan.append(("c0", "control"))
+    return Study(
+        domain="dynamic-obstacles",
+        pool="pool.parquet",
+        pool_sha256="0" * 64,
+        pool_command="pifuzz fuzz",
+        machine="test",
+        verdicts=["return"],
+        plan=[PlannedRun(folder=f, mode=m, seed=int(f[1])) for f, m in plan],
+        runs=[
+            StudyRun(folder=f, command="pifuzz train", commit="c", date="d", wall_seconds=w) for f, w in walls.items()
+        ],
+    )
+
+
+def states_of(study: Study, partial: dict[str, int]) -> list[RunState]:
+    done = {r.folder for r in study.runs}
+    return [
+        RunState(p, "done")
+        if p.folder in done
+        else RunState(p, "partial", partial[p.folder], 100)
+        if p.folder in partial
+        else RunState(p, "not started")
+        for p in study.plan
+    ]
+
+
+def test_the_time_left_is_the_median_finished_run_of_each_mode_less_the_partial_runs_progress():
+    study = small_study({"s0": 100.0, "s1": 300.0, "g0": 400.0})
+    left = remaining_seconds(states_of(study, {"s2": 25}), study)
+    # s2: the standard median (100 + 300) / 2 = 200 s, three quarters to go; g1: 400 s; c0: no control run has
+    # finished, so the median of all three finished runs, 300 s
+    assert left == {"standard": 150.0, "guided": 400.0, "control": 300.0}
+    assert remaining_seconds(states_of(small_study({}), {}), small_study({})) is None
+    everything = small_study({f: 10.0 for f in ("s0", "s1", "s2", "g0", "g1", "c0")})
+    assert remaining_seconds(states_of(everything, {}), everything) == {}
+
+
+def test_status_prints_the_time_left_at_the_runs_asked_for_at_a_time(tmp_path, capsys):
+    study = small_study({"s0": 100.0, "s1": 300.0, "g0": 400.0})
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(study.model_dump(mode="json")))
+    assert main(["study", "status", str(tmp_path), "--work", str(tmp_path / "work"), "--parallel", "2"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    # not started: s2 200 s, g1 400 s, c0 300 s; 900 s of runs, two at a time 450 s
+    assert last.startswith("time left: about 8 min at --parallel 2 (15 min of runs: control 5 min, guided 7 min,")
+    assert main(["study", "status", str(tmp_path), "--parallel", "0"]) == EXIT_BAD_INPUT

@@ -28,13 +28,32 @@ def _run(args: argparse.Namespace) -> None:
 
 
 def _status(args: argparse.Namespace) -> None:
-    from pifuzz_rllib.study import status
+    from pifuzz_rllib.results import read_study
+    from pifuzz_rllib.study import remaining_seconds, status
 
+    if args.parallel < 1:
+        raise PifuzzError(f"--parallel must be at least 1, got {args.parallel}")
     states = status(Path(args.study), Path(args.work) if args.work else None)
     for s in states:
         print(s.line())
     done = sum(s.status == "done" for s in states)
     print(f"{done} of {len(states)} planned runs done")
+    if done == len(states):
+        return
+    left = remaining_seconds(states, read_study(Path(args.study))[1])
+    if left is None:
+        print("time left: not known until a run of this study has finished")
+        return
+    per_mode = ", ".join(f"{mode} {_hours(t)}" for mode, t in sorted(left.items()))
+    total = sum(left.values())
+    print(
+        f"time left: about {_hours(total / args.parallel)} at --parallel {args.parallel} ({_hours(total)} of runs: "
+        f"{per_mode}), by the median wall time of the finished runs of each mode"
+    )
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
 
 
 def _reproduce(args: argparse.Namespace) -> None:
@@ -81,6 +100,7 @@ def add_parsers(sub) -> None:
     reproduce.add_argument("--work", help="a fresh folder where the runs train (default: runs/reproduce/<domain>)")
     for p in (run, reproduce):
         p.add_argument("--parallel", type=int, default=1, help="runs at a time")
+    status.add_argument("--parallel", type=int, default=1, help="runs at a time, for the estimate of the time left")
     run.add_argument("--address", help="Ray cluster the runs join (default: each run starts a local Ray)")
     run.add_argument(
         "--commit", action="store_true", help="git-commit the study folder, RESULTS.md and figures as each run finishes"
