@@ -341,3 +341,13 @@ runs:
   - 2.13
   - 7.92
   segments: 1
+- folder: guided-seed7
+  command: pifuzz train --config goto-object --mode guided --seed 7 --verdict return
+    --pool pool.parquet --out guided-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1153.6
+  load:
+  - 0.53
+  - 15.01
+  segments: 1
