@@ -351,3 +351,13 @@ runs:
   - 0.53
   - 15.01
   segments: 1
+- folder: standard-seed7
+  command: pifuzz train --config goto-object --mode standard --seed 7 --verdict return
+    --pool pool.parquet --out standard-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1167.2
+  load:
+  - 0.53
+  - 15.01
+  segments: 1
