@@ -361,3 +361,13 @@ runs:
   - 0.53
   - 15.01
   segments: 1
+- folder: control-seed7
+  command: pifuzz train --config goto-object --mode control --seed 7 --verdict return
+    --pool pool.parquet --out control-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1125.6
+  load:
+  - 6.02
+  - 11.72
+  segments: 1
