@@ -371,3 +371,13 @@ runs:
   - 6.02
   - 11.72
   segments: 1
+- folder: standard-seed8
+  command: pifuzz train --config goto-object --mode standard --seed 8 --verdict return
+    --pool pool.parquet --out standard-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1116.0
+  load:
+  - 5.78
+  - 11.82
+  segments: 1
