@@ -381,3 +381,13 @@ runs:
   - 5.78
   - 11.82
   segments: 1
+- folder: control-seed8
+  command: pifuzz train --config goto-object --mode control --seed 8 --verdict return
+    --pool pool.parquet --out control-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 672.5
+  load:
+  - 5.51
+  - 8.57
+  segments: 1
