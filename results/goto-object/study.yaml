@@ -391,3 +391,13 @@ runs:
   - 5.51
   - 8.57
   segments: 1
+- folder: guided-seed8
+  command: pifuzz train --config goto-object --mode guided --seed 8 --verdict return
+    --pool pool.parquet --out guided-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 683.6
+  load:
+  - 5.51
+  - 8.57
+  segments: 1
