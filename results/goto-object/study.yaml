@@ -401,3 +401,13 @@ runs:
   - 5.51
   - 8.57
   segments: 1
+- folder: standard-seed9
+  command: pifuzz train --config goto-object --mode standard --seed 9 --verdict return
+    --pool pool.parquet --out standard-seed9 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 635.8
+  load:
+  - 5.12
+  - 7.44
+  segments: 1
