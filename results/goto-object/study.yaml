@@ -411,3 +411,13 @@ runs:
   - 5.12
   - 7.44
   segments: 1
+- folder: guided-seed9
+  command: pifuzz train --config goto-object --mode guided --seed 9 --verdict return
+    --pool pool.parquet --out guided-seed9 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 640.8
+  load:
+  - 5.04
+  - 7.83
+  segments: 1
