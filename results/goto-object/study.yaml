@@ -421,3 +421,13 @@ runs:
   - 5.04
   - 7.83
   segments: 1
+- folder: control-seed9
+  command: pifuzz train --config goto-object --mode control --seed 9 --verdict return
+    --pool pool.parquet --out control-seed9 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 412.3
+  load:
+  - 3.71
+  - 5.54
+  segments: 1
