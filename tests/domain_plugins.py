@@ -67,6 +67,14 @@ class DropsLastAction(Corridor):
 
 
 @dataclasses.dataclass(frozen=True)
+class SaysItsRunsRepeat(Corridor):
+    """Says its dynamics draw no random numbers after a restore, but its moves slip at random."""
+
+    name: ClassVar[str] = "says-its-runs-repeat"
+    random_after_restore: ClassVar[bool] = False
+
+
+@dataclasses.dataclass(frozen=True)
 class HarderRelax(Corridor):
     name: ClassVar[str] = "harder-relax"
 

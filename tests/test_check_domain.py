@@ -6,7 +6,7 @@ from pathlib import Path
 
 import domain_plugins
 import pytest
-from domain_plugins import Corridor, DropsLastAction, HarderRelax, MountainCarHigherGoal, pump, right
+from domain_plugins import Corridor, DropsLastAction, HarderRelax, MountainCarHigherGoal, SaysItsRunsRepeat, pump, right
 
 from pifuzz_rllib.cli import main
 from pifuzz_rllib.core import domains
@@ -39,6 +39,13 @@ def test_a_restore_that_drops_the_last_action_fails_the_restore_check():
     checks = check_domain(DropsLastAction(), states=6)
     assert not verdicts(checks)["restore"]
     assert "state at depth" in checks[0].detail
+
+
+def test_a_domain_whose_runs_differ_by_their_seed_fails_the_restore_check_if_it_says_they_repeat():
+    checks = check_domain(SaysItsRunsRepeat(), states=6)
+    assert not verdicts(checks)["restore"]
+    assert "says random_after_restore = False, but restores with seed=" in checks[0].detail
+    assert verdicts(check_domain(Corridor(), states=6))["restore"]  # the same domain, saying its runs differ
 
 
 def test_a_relaxation_that_makes_the_task_harder_fails_the_relax_check():

@@ -161,6 +161,7 @@ def test_restore_with_a_seed_is_reproducible_and_another_seed_differs_where_the_
     assert play(b, actions) == run
     # where the dynamics are random, a seed that changed nothing would make the oracle's N runs one run
     assert (play(other, actions) != run) is (name in RANDOM_AFTER_RESTORE)
+    assert d.random_after_restore is (name in RANDOM_AFTER_RESTORE)  # the oracle runs a greedy policy once if not
 
 
 def test_unknown_domain_names_the_known_ones():

@@ -141,6 +141,20 @@ def test_without_early_exit_every_pair_gets_n_runs_and_the_same_verdicts():
     assert sum(r.runs for r in early) < sum(r.runs for r in full)
 
 
+def test_where_the_runs_repeat_one_episode_a_greedy_policy_runs_each_pair_once_with_the_verdicts_of_n_runs():
+    sure = toy.SureLine()
+    pairs = toy.line_pairs(XS)
+    once = LockstepRunner(sure, toy.odd_trap, OracleSettings(runs=4)).test(pairs)
+    full = LockstepRunner(sure, toy.odd_trap, OracleSettings(runs=4, early_exit=False)).test(pairs)
+    assert [r.runs for r in once] == [1] * len(XS)
+    assert all(len(set(r.returns)) == 1 and len(set(r.returns_relaxed)) == 1 for r in full)  # one episode, 4 times
+    assert [r.verdicts for r in once] == [r.verdicts for r in full]
+    assert [r.pair_id for r in once if r.bug] == [i for i, x in enumerate(XS) if x % 2 == 0]
+    # where the dynamics draw random numbers, a bug still needs all N runs
+    slipping = LockstepRunner(toy.Line(), toy.odd_trap, OracleSettings(runs=4)).test(pairs)
+    assert {r.runs for r in slipping if r.bug} == {4}
+
+
 def test_verdicts_do_not_depend_on_the_batch_size():
     small = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=2))
     large = verdicts(toy.odd_trap, OracleSettings(runs=3, batch=64))
@@ -242,6 +256,9 @@ def test_early_exit_gives_the_same_verdicts_on_every_domain(name):
     assert [r.verdicts for r in early] == [r.verdicts for r in full]
     assert [r.returns[: r.runs] for r in early] == [f.returns[: r.runs] for r, f in zip(early, full)]
     assert all(set(r.outcomes + r.outcomes_relaxed) <= {SUCCESS, FAILURE, TIMEOUT} for r in full)
+    if not d.random_after_restore:  # the runs of a pair repeat one episode, so the first settles it
+        assert [r.runs for r in early] == [1] * len(pairs)
+        assert all(len(set(f.returns)) == 1 and len(set(f.returns_relaxed)) == 1 for f in full)
 
 
 def test_pairs_given_as_an_iterator_are_read_as_slots_free_up_with_the_same_verdicts():

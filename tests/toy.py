@@ -12,6 +12,9 @@ closer to the goal, so from s = x the relaxed s' = x + 1 has the other parity.
   from an odd cell it never escapes (it oscillates until the time limit). So
   s' is a bug exactly when s' is odd, i.e. when s is even.
 
+Sure line (``SureLine``): the line world without slips, a domain whose runs
+from a state do not depend on their seed.
+
 Drift world (``Drift``): the line world with a continuous action, a move by
 a in Box(-1, 3) (asymmetric, so an action left in the module's [-1, 1] is
 another action), -0.01 a² per step; the env refuses an action outside its
@@ -45,6 +48,7 @@ GOAL, LIMIT = 10, 30
 class LineWorld(gym.Env):
     observation_space = gym.spaces.Box(-100.0, 100.0, shape=(2,), dtype=np.float32)
     action_space = gym.spaces.Discrete(2)
+    slip = 0.2  # the chance that a move does nothing
 
     def __init__(self):
         self.x, self.t = 0, 0
@@ -59,7 +63,7 @@ class LineWorld(gym.Env):
 
     def step(self, action):
         self.t += 1
-        if self.np_random.random() >= 0.2:
+        if self.np_random.random() >= self.slip:
             self.x += 2 if int(action) == 1 else -2
         done = self.x >= GOAL
         return self.obs(), (1.0 if done else -0.01), done, self.t >= LIMIT, {}
@@ -95,6 +99,21 @@ class ReplayLine(Line):
 
     def replay_steps(self, state) -> int:
         return int(state["t"])
+
+
+class SureLineWorld(LineWorld):
+    slip = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class SureLine(Line):
+    """The line world without slips: its dynamics draw no random numbers, so a greedy policy's runs repeat."""
+
+    name: ClassVar[str] = "sure-line"
+    random_after_restore: ClassVar[bool] = False
+
+    def make_env(self) -> gym.Env:
+        return SureLineWorld()
 
 
 class DriftWorld(LineWorld):

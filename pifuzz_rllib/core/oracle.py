@@ -16,8 +16,11 @@ or time-out: ``Domain.outcome``), at the environment's own limits. s' is a
 A run that does not witness settles "not a bug" for its verdict. The oracle
 gives all three verdicts on every pair; with early exit a pair stops at the
 first run by which all three are settled (the verdicts are the same as
-without it). ``oracle.verdict`` chooses the one that counts: the bugs of a
-test, and what enters C.
+without it). A greedy policy in a domain whose dynamics draw no random
+numbers after a restore (``Domain.random_after_restore``: goto-object,
+bipedal, highway) would repeat one episode N times, so there early exit
+stops every pair after its first run. ``oracle.verdict`` chooses the one
+that counts: the bugs of a test, and what enters C.
 
 ``LockstepRunner`` steps many (pair, run, side) episodes at once and calls
 the policy once per step on the whole batch; a pair's run i+1 starts only
@@ -180,12 +183,14 @@ class _PairScheduler:
         st: OracleSettings,
         on_verdict: Callable[[PairResult], None] | None = None,
         hold: int | None = None,
+        repeats: bool = False,
     ):
         """``pairs`` is read only as slots free up: an iterator may fetch them as the test runs. ``hold``: at most
-        this many pairs read and not settled at once (None: as many as the batch has slots for)."""
+        this many pairs read and not settled at once (None: as many as the batch has slots for). ``repeats``: every
+        run of a pair is the same episode, so with early exit the first run settles it."""
         if hold is not None and hold < 1:
             raise ValueError(f"hold must be at least 1, got {hold}")
-        self.st, self.on_verdict, self.hold = st, on_verdict, hold
+        self.st, self.on_verdict, self.hold, self.repeats = st, on_verdict, hold, repeats
         self.pairs = iter(pairs)
         self.todo: deque[tuple[_Pair, int]] = deque()  # (pair, run) of started pairs, not started
         self.order: list[int] = []  # pair ids in the order they were read
@@ -221,7 +226,8 @@ class _PairScheduler:
         pair.outcomes.append(o)
         pair.outcomes_relaxed.append(orr)
         pair.unsettled = {v for v in pair.unsettled if witnesses(v, rr, r, orr, o)}
-        if (self.st.early_exit and not pair.unsettled) or len(pair.returns) == self.st.runs:
+        settled = not pair.unsettled or self.repeats
+        if (self.st.early_exit and settled) or len(pair.returns) == self.st.runs:
             verdicts = {
                 v: is_bug(pair.returns_relaxed, pair.returns, v, pair.outcomes_relaxed, pair.outcomes) for v in VERDICTS
             }
@@ -408,9 +414,15 @@ class LockstepRunner:
         ``hold`` pairs read are unsettled (None: whenever a slot is free). ``on_verdict`` sees each verdict as
         it settles.
         """
-        scheduler = _PairScheduler(pairs, self.settings, on_verdict, hold)
+        scheduler = _PairScheduler(pairs, self.settings, on_verdict, hold, repeats=self.repeats)
         self._run(scheduler)
         return [scheduler.done[pid] for pid in scheduler.order]
+
+    @property
+    def repeats(self) -> bool:
+        """Whether a pair's N runs are one episode N times: a greedy policy where the dynamics draw no random
+        numbers after a restore (``Domain.random_after_restore``)."""
+        return not getattr(self.policy, "sampled", False) and not self.domain.random_after_restore
 
     def episodes(self, starts: Sequence[tuple[StateRecord | None, int]]) -> tuple[list[float], list[str], int]:
         """Return and outcome of one episode per start (state, seed), and the env steps spent.

@@ -6,7 +6,8 @@ does), each check gives one line, passed or failed with the first counter-exampl
 
 - ``restore``: in a fresh env reset to another seed, the restored state continues as the original does
   (observation, reward, terminated, truncated) for 50 equal actions; and with ``seed=``, a restore into a used
-  env and one into a fresh env continue alike;
+  env and one into a fresh env continue alike; and for a domain that says its dynamics draw no random numbers
+  after a restore (``random_after_restore = False``), restores with two seeds continue alike;
 - ``records``: records (s and s') are plain data: they round-trip through the pool's Parquet file unchanged,
   and a state read back continues as the one written;
 - ``relax``: ``relax`` leaves its input unchanged, and from s' the reference policy (a random one if none is
@@ -160,10 +161,20 @@ def check_restore(domain: Domain, found: list[Probe], seed: int, steps: int = ST
         used, fresh = p.env, _fresh(domain, int(rng.integers(SEED_BOUND)))
         domain.restore(used, p.state, seed=run)
         domain.restore(fresh, p.state, seed=run)
-        where = first_difference(play(used, actions), play(fresh, actions))
+        trace = play(fresh, actions)
+        where = first_difference(play(used, actions), trace)
         if where is not None:
             return Check("restore", False, f"state at {p.how}, restored with seed={run} twice: part at {where}")
+        if not domain.random_after_restore:
+            other = _fresh(domain, int(rng.integers(SEED_BOUND)))
+            domain.restore(other, p.state, seed=run + 1)
+            where = first_difference(play(other, actions), trace)
+            if where is not None:
+                said = f"says random_after_restore = False, but restores with seed={run} and {run + 1}"
+                return Check("restore", False, f"state at {p.how}: {said} part at {where}")
     detail = f"{len(found)} states, each continues exactly for {steps} equal actions, with and without seed="
+    if not domain.random_after_restore:
+        detail += ", whatever the seed (random_after_restore = False)"
     return Check("restore", True, detail)
 
 

@@ -202,6 +202,11 @@ class Domain(abc.ABC):
         collision) or ``TIMEOUT`` (the step limit came first), read from the env's own signals.
         """
 
+    #: Whether the dynamics draw random numbers after a restore, so that runs from one state differ by their seed.
+    #: If not, a greedy policy's N runs from a state are one episode N times, and the oracle runs it once.
+    #: ``pifuzz check-domain`` fails a domain that says not and whose runs differ by their seed.
+    random_after_restore: ClassVar[bool] = True
+
     #: Whether the domain has a π-fuzz guard on the states the fuzzer keeps (``fuzz.guard``).
     has_guard: ClassVar[bool] = False
 

@@ -103,6 +103,7 @@ class Bipedal(Box2DTeleport):
         **teleport_fields(env_attributes),
     )
     world_step: ClassVar[tuple[float, int, int]] = (1.0 / bw.FPS, 6 * 30, 2 * 30)
+    random_after_restore: ClassVar[bool] = False  # the terrain and the push are drawn at reset only
 
     env_id: str = "BipedalWalker-v3"
 

@@ -81,6 +81,7 @@ def distractor_cells(state: StateRecord) -> list[tuple[int, int]]:
 class GoToObject(MiniGridDomain):
     name: ClassVar[str] = "goto-object"
     mission_size: ClassVar[int] = len(COLOR_NAMES) + len(OBJ_TYPES) + VIEW * VIEW
+    random_after_restore: ClassVar[bool] = False  # the grid is drawn at reset only
     state_type: ClassVar[pa.StructType] = pa.struct(
         COMMON_FIELDS
         + [

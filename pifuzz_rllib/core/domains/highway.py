@@ -45,6 +45,7 @@ class Highway(TrafficDomain):
     env_id: ClassVar[str] = "highway-fast-v0"
     vehicle_classes: ClassVar[tuple[type, ...]] = (IDMVehicle, MDPVehicle)
     survival_is_success: ClassVar[bool] = True  # the task: drive the whole episode without crashing
+    random_after_restore: ClassVar[bool] = False  # the traffic and its drivers are drawn at reset only
     runtime_options: ClassVar[tuple[str, ...]] = ("sim",)
 
     sim: str = "batched"  # equal to highway-env bit for bit (tests/test_highway_sim.py); "highway-env": the reference
