@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pyarrow as pa
@@ -111,6 +113,23 @@ def test_filtering_a_pool_afterwards_keeps_exactly_the_pairs_the_filter_keeps_wh
     during = fuzz(lunar_lander, guarded, seed=2)
     after = filter_pool(fuzz(lunar_lander, guarded.model_copy(update={"pairs": 12, "guard": False}), seed=2), guarded)
     assert len(after) >= 4 and [s["actions"] for s in after.s[:4]] == [s["actions"] for s in during.s]
+
+
+@dataclasses.dataclass(frozen=True)
+class SureLineAllRuns(toy.SureLine):
+    """The sure line, taken for a domain whose runs differ: the check does all its runs."""
+
+    random_after_restore: ClassVar[bool] = True
+
+
+def test_solvable_by_checks_once_where_the_runs_repeat_with_the_same_pool():
+    settings = FuzzConfig(pairs=5, ct=0.5, fmb=4, solvable_by="toy:odd_trap", solvable_runs=3)
+    once = fuzz(toy.SureLine(), settings, seed=1, reference=toy.odd_trap)
+    every = fuzz(SureLineAllRuns(), settings, seed=1, reference=toy.odd_trap)
+    assert once.s == every.s and once.s_relaxed == every.s_relaxed
+    a, b = once.fuzz["counters"], every.fuzz["counters"]
+    assert a["not_solvable"] == b["not_solvable"] > 0
+    assert a["solvable_env_steps"] < b["solvable_env_steps"]  # a state it fails from: one episode, not three
 
 
 def test_solvable_by_needs_its_reference_policy():

@@ -135,7 +135,8 @@ class PairFilter:
             return True
         if self.checker is not None:
             base = state_seed(self.domain, state)
-            for i in range(self.settings.solvable_runs):  # run by run: the first success settles it
+            runs = 1 if self.checker.repeats else self.settings.solvable_runs  # repeats: one episode each time
+            for i in range(runs):  # run by run: the first success settles it
                 _, outcomes, steps = self.checker.episodes([(state, run_seed(base, 0, i))])
                 n.solvable_env_steps += steps
                 if outcomes[0] == SUCCESS:
