@@ -341,3 +341,83 @@ runs:
   - 2.13
   - 7.92
   segments: 1
+- folder: guided-seed7
+  command: pifuzz train --config goto-object --mode guided --seed 7 --verdict return
+    --pool pool.parquet --out guided-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1153.6
+  load:
+  - 0.53
+  - 15.01
+  segments: 1
+- folder: standard-seed7
+  command: pifuzz train --config goto-object --mode standard --seed 7 --verdict return
+    --pool pool.parquet --out standard-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1167.2
+  load:
+  - 0.53
+  - 15.01
+  segments: 1
+- folder: control-seed7
+  command: pifuzz train --config goto-object --mode control --seed 7 --verdict return
+    --pool pool.parquet --out control-seed7 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1125.6
+  load:
+  - 6.02
+  - 11.72
+  segments: 1
+- folder: standard-seed8
+  command: pifuzz train --config goto-object --mode standard --seed 8 --verdict return
+    --pool pool.parquet --out standard-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 1116.0
+  load:
+  - 5.78
+  - 11.82
+  segments: 1
+- folder: control-seed8
+  command: pifuzz train --config goto-object --mode control --seed 8 --verdict return
+    --pool pool.parquet --out control-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 672.5
+  load:
+  - 5.51
+  - 8.57
+  segments: 1
+- folder: guided-seed8
+  command: pifuzz train --config goto-object --mode guided --seed 8 --verdict return
+    --pool pool.parquet --out guided-seed8 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 683.6
+  load:
+  - 5.51
+  - 8.57
+  segments: 1
+- folder: standard-seed9
+  command: pifuzz train --config goto-object --mode standard --seed 9 --verdict return
+    --pool pool.parquet --out standard-seed9 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 635.8
+  load:
+  - 5.12
+  - 7.44
+  segments: 1
+- folder: guided-seed9
+  command: pifuzz train --config goto-object --mode guided --seed 9 --verdict return
+    --pool pool.parquet --out guided-seed9 --quiet
+  commit: 86adcdf
+  date: '2026-12-25'
+  wall_seconds: 640.8
+  load:
+  - 5.04
+  - 7.83
+  segments: 1
