@@ -180,12 +180,20 @@ def mann_whitney(a: list[float], b: list[float]) -> float:
     return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
 
 
+def p_text(p: float) -> str:
+    """A p-value as text: two decimals, one significant digit below 0.01, and ``< 0.001`` below that (never
+    ``0.00``)."""
+    if p < 0.001:
+        return "< 0.001"
+    return f"{p:.1g}" if p < 0.01 else f"{p:.2f}"
+
+
 def comparison(guided: list[float], standard: list[float]) -> str:
     """``difference [CI] (U test p)`` of guided − standard, or ``-`` with fewer than 2 runs in a mode."""
     if len(guided) < 2 or len(standard) < 2:
         return "-"
     diff, low, high = welch_ci(guided, standard)
-    return f"{diff:+.2f} [{low:+.2f}, {high:+.2f}] (p = {mann_whitney(guided, standard):.2f})"
+    return f"{diff:+.2f} [{low:+.2f}, {high:+.2f}] (p = {p_text(mann_whitney(guided, standard))})"
 
 
 # -- paired by seed (pure) ------------------------------------------------------------------
@@ -229,7 +237,7 @@ def paired_comparison(diffs: list[float]) -> str:
     if all(x == 0 for x in diffs):
         return f"+0.00 (all {len(diffs)} seeds equal)"
     mean, low, high = paired_ci(diffs)
-    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}] (Wilcoxon p = {wilcoxon_p(diffs):.2f}, {len(diffs)} seeds)"
+    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}] (Wilcoxon p = {p_text(wilcoxon_p(diffs))}, {len(diffs)} seeds)"
 
 
 def fewer(diffs: list[float]) -> str:

@@ -27,6 +27,7 @@ from pifuzz_rllib.results import (
     hedges_g,
     load_study,
     mann_whitney,
+    p_text,
     paired_ci,
     paired_comparison,
     paired_table,
@@ -288,6 +289,9 @@ def test_a_paired_cell_says_plainly_when_there_is_no_interval():
     assert paired_comparison([-3.0]) == "-3.00 (1 seed: no CI)"
     assert paired_comparison([0.0, 0.0, 0.0]) == "+0.00 (all 3 seeds equal)"
     assert paired_comparison([-10.0, -21.0, -12.0]) == "-14.33 [-28.89, +0.22] (Wilcoxon p = 0.25, 3 seeds)"
+    # ten seeds, all one way: the exact two-sided p is 2 / 2^10, given as such, not as 0.00
+    assert paired_comparison([-float(k) for k in range(1, 11)]).endswith("(Wilcoxon p = 0.002, 10 seeds)")
+    assert [p_text(p) for p in (0.5, 0.012, 0.0098, 0.0021, 0.0004)] == ["0.50", "0.01", "0.01", "0.002", "< 0.001"]
     assert fewer([-1.0, 0.0, 2.0, -3.0]) == "2 of 4"
 
 
