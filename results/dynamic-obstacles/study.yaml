@@ -221,3 +221,13 @@ runs:
   - 2.49
   - 6.54
   segments: 1
+- folder: guided-seed3
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 3 --verdict
+    return --pool pool.parquet --out guided-seed3 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 739.1
+  load:
+  - 3.84
+  - 13.18
+  segments: 1
