@@ -231,3 +231,13 @@ runs:
   - 3.84
   - 13.18
   segments: 1
+- folder: standard-seed3
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 3 --verdict
+    return --pool pool.parquet --out standard-seed3 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 756.2
+  load:
+  - 3.84
+  - 13.18
+  segments: 1
