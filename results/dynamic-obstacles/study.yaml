@@ -241,3 +241,13 @@ runs:
   - 3.84
   - 13.18
   segments: 1
+- folder: control-seed3
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 3 --verdict
+    return --pool pool.parquet --out control-seed3 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 518.3
+  load:
+  - 5.92
+  - 11.35
+  segments: 1
