@@ -251,3 +251,13 @@ runs:
   - 5.92
   - 11.35
   segments: 1
+- folder: standard-seed4
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 4 --verdict
+    return --pool pool.parquet --out standard-seed4 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 1129.4
+  load:
+  - 5.92
+  - 11.37
+  segments: 1
