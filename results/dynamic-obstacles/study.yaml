@@ -261,3 +261,13 @@ runs:
   - 5.92
   - 11.37
   segments: 1
+- folder: guided-seed4
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 4 --verdict
+    return --pool pool.parquet --out guided-seed4 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 863.3
+  load:
+  - 3.23
+  - 10.43
+  segments: 1
