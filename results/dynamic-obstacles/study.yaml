@@ -271,3 +271,13 @@ runs:
   - 3.23
   - 10.43
   segments: 1
+- folder: standard-seed5
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 5 --verdict
+    return --pool pool.parquet --out standard-seed5 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 210.1
+  load:
+  - 3.13
+  - 4.33
+  segments: 1
