@@ -281,3 +281,13 @@ runs:
   - 3.13
   - 4.33
   segments: 1
+- folder: control-seed4
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 4 --verdict
+    return --pool pool.parquet --out control-seed4 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 510.8
+  load:
+  - 2.92
+  - 8.16
+  segments: 1
