@@ -291,3 +291,13 @@ runs:
   - 2.92
   - 8.16
   segments: 1
+- folder: guided-seed5
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 5 --verdict
+    return --pool pool.parquet --out guided-seed5 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 206.4
+  load:
+  - 2.92
+  - 4.12
+  segments: 1
