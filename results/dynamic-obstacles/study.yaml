@@ -301,3 +301,13 @@ runs:
   - 2.92
   - 4.12
   segments: 1
+- folder: control-seed5
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 5 --verdict
+    return --pool pool.parquet --out control-seed5 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 263.8
+  load:
+  - 3.04
+  - 6.22
+  segments: 1
