@@ -311,3 +311,13 @@ runs:
   - 3.04
   - 6.22
   segments: 1
+- folder: standard-seed6
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 6 --verdict
+    return --pool pool.parquet --out standard-seed6 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 440.2
+  load:
+  - 3.93
+  - 6.29
+  segments: 1
