@@ -321,3 +321,13 @@ runs:
   - 3.93
   - 6.29
   segments: 1
+- folder: guided-seed6
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 6 --verdict
+    return --pool pool.parquet --out guided-seed6 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 353.0
+  load:
+  - 3.81
+  - 5.73
+  segments: 1
