@@ -331,3 +331,13 @@ runs:
   - 3.81
   - 5.73
   segments: 1
+- folder: control-seed6
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 6 --verdict
+    return --pool pool.parquet --out control-seed6 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 333.2
+  load:
+  - 3.7
+  - 5.59
+  segments: 1
