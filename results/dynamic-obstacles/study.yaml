@@ -341,3 +341,13 @@ runs:
   - 3.7
   - 5.59
   segments: 1
+- folder: standard-seed7
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 7 --verdict
+    return --pool pool.parquet --out standard-seed7 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 336.7
+  load:
+  - 3.64
+  - 5.59
+  segments: 1
