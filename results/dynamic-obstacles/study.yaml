@@ -351,3 +351,13 @@ runs:
   - 3.64
   - 5.59
   segments: 1
+- folder: guided-seed7
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 7 --verdict
+    return --pool pool.parquet --out guided-seed7 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 255.8
+  load:
+  - 3.85
+  - 5.24
+  segments: 1
