@@ -361,3 +361,13 @@ runs:
   - 3.85
   - 5.24
   segments: 1
+- folder: control-seed7
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 7 --verdict
+    return --pool pool.parquet --out control-seed7 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 298.6
+  load:
+  - 3.75
+  - 5.24
+  segments: 1
