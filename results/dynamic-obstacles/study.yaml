@@ -371,3 +371,13 @@ runs:
   - 3.75
   - 5.24
   segments: 1
+- folder: standard-seed8
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 8 --verdict
+    return --pool pool.parquet --out standard-seed8 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 419.5
+  load:
+  - 3.79
+  - 5.52
+  segments: 1
