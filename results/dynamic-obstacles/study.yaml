@@ -381,3 +381,13 @@ runs:
   - 3.79
   - 5.52
   segments: 1
+- folder: guided-seed8
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 8 --verdict
+    return --pool pool.parquet --out guided-seed8 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 346.6
+  load:
+  - 3.73
+  - 5.24
+  segments: 1
