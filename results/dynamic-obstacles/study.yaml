@@ -391,3 +391,13 @@ runs:
   - 3.73
   - 5.24
   segments: 1
+- folder: control-seed8
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 8 --verdict
+    return --pool pool.parquet --out control-seed8 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 263.7
+  load:
+  - 3.61
+  - 4.91
+  segments: 1
