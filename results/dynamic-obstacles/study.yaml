@@ -401,3 +401,13 @@ runs:
   - 3.61
   - 4.91
   segments: 1
+- folder: standard-seed9
+  command: pifuzz train --config dynamic-obstacles --mode standard --seed 9 --verdict
+    return --pool pool.parquet --out standard-seed9 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 345.1
+  load:
+  - 3.61
+  - 5.03
+  segments: 1
