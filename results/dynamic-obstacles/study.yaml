@@ -411,3 +411,13 @@ runs:
   - 3.61
   - 5.03
   segments: 1
+- folder: guided-seed9
+  command: pifuzz train --config dynamic-obstacles --mode guided --seed 9 --verdict
+    return --pool pool.parquet --out guided-seed9 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 373.1
+  load:
+  - 3.19
+  - 5.11
+  segments: 1
