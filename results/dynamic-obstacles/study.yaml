@@ -421,3 +421,13 @@ runs:
   - 3.19
   - 5.11
   segments: 1
+- folder: control-seed9
+  command: pifuzz train --config dynamic-obstacles --mode control --seed 9 --verdict
+    return --pool pool.parquet --out control-seed9 --quiet
+  commit: 08cf271
+  date: '2026-12-25'
+  wall_seconds: 361.8
+  load:
+  - 2.22
+  - 4.44
+  segments: 1
