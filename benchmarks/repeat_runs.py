@@ -8,7 +8,7 @@ oracle runs each pair of a greedy policy once (``Domain.random_after_restore = F
 the first ``--pairs`` pairs of the pool with the policy twice per round on one worker, in this process:
 
 (a) the domain as it is: one run per pair;
-(b) the same domain taken for one with random dynamics: every bug confirmed by all N runs, as before f3ce422.
+(b) the same domain taken for one with random dynamics: every bug confirmed by all N runs.
 
 It prints runs, env steps and seconds of each, the ratios (b)/(a), and whether the verdicts are the same
 (they must be: the N runs of (b) repeat one episode). Rounds alternate (a) and (b), so that the load of a
